@@ -1,0 +1,12 @@
+//! sitescan-core: the autonomy core of sitescan, shared by the robot and the workstation.
+//!
+//! Every algorithm and data type lives here; no GUI, and no threads inside the algorithms (I/O
+//! and threads live at the edges: the readers in [`io`] may decompress chunks in parallel, the
+//! app runs the mission on a worker thread). Modules, one per capability:
+//!
+//! - [`types`]: time, poses, point clouds, twists, laser scans, occupancy grids, images.
+//! - [`io`]: recordings in (MCAP with ROS 2 CDR or ROS 1 messages, ROS 1 `.bag`) and out
+//!   (sitescan's own MCAP), message decoding, topic roles.
+
+pub mod io;
+pub mod types;

@@ -1,0 +1,22 @@
+//! Core data types: what every part of sitescan speaks.
+//!
+//! Owns time ([`Time`]), poses ([`Pose2`], [`Pose3`], stamped forms), point clouds as struct of
+//! arrays ([`PointCloud`]), [`Twist`], [`Imu`], [`Odometry`], [`LaserScan`], [`OccupancyGrid`]
+//! and images. Knows nothing of files or wire formats (that is `io`).
+
+mod grid;
+mod image;
+mod laser;
+mod pointcloud;
+mod pose;
+mod time;
+
+pub use grid::{GridCell, OccupancyGrid};
+pub use image::{CompressedImage, Image};
+pub use laser::LaserScan;
+pub use pointcloud::{PointCloud, PointCloudError};
+pub use pose::{
+    Imu, Odometry, Path, Pose2, Pose3, PoseStamped, TransformStamped, Twist, pose2_from_pose3,
+    pose3_from_pose2, yaw_of,
+};
+pub use time::Time;
