@@ -46,7 +46,12 @@ fn main() -> ExitCode {
             println!();
             Ok(())
         }
-        Some(Command::Info { file, json, check, roles }) => info(&file, json, check, &roles),
+        Some(Command::Info {
+            file,
+            json,
+            check,
+            roles,
+        }) => info(&file, json, check, &roles),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -57,7 +62,12 @@ fn main() -> ExitCode {
     }
 }
 
-fn info(file: &std::path::Path, json: bool, check: bool, roles: &[RoleOverride]) -> anyhow::Result<()> {
+fn info(
+    file: &std::path::Path,
+    json: bool,
+    check: bool,
+    roles: &[RoleOverride],
+) -> anyhow::Result<()> {
     let recording = Recording::open_with_roles(file, roles)?;
     let info = RecordingInfo::gather(&recording, check);
     if json {
@@ -69,6 +79,11 @@ fn info(file: &std::path::Path, json: bool, check: bool, roles: &[RoleOverride])
     if info.complete {
         Ok(())
     } else {
-        anyhow::bail!("{} is damaged or incomplete: read {} messages ({} problems listed above)", file.display(), info.message_count, info.errors.len())
+        anyhow::bail!(
+            "{} is damaged or incomplete: read {} messages ({} problems listed above)",
+            file.display(),
+            info.message_count,
+            info.errors.len()
+        )
     }
 }

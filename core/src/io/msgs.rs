@@ -179,7 +179,11 @@ fn vector3(r: &mut WireReader<'_>) -> Result<Vector3<f64>, WireError> {
 fn quaternion(r: &mut WireReader<'_>) -> Result<UnitQuaternion<f64>, WireError> {
     let [x, y, z, w] = r.f64_array::<4>()?;
     let q = Quaternion::new(w, x, y, z);
-    Ok(if q.norm() > 1e-12 && q.norm().is_finite() {
+    let norm = q.norm();
+    Ok(if (norm - 1.0).abs() < 1e-9 {
+        // Already unit: keep the bits as written, so that a round trip is exact.
+        UnitQuaternion::new_unchecked(q)
+    } else if norm > 1e-12 && norm.is_finite() {
         UnitQuaternion::from_quaternion(q)
     } else {
         UnitQuaternion::identity()

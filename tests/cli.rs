@@ -1,0 +1,123 @@
+//! The `sitescan` command line as a user runs it.
+
+mod common;
+
+use std::process::Command;
+
+fn sitescan(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_sitescan"))
+        .args(args)
+        .output()
+        .expect("sitescan runs")
+}
+
+#[test]
+fn no_command_never_fails() {
+    let out = sitescan(&[]);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("info"));
+}
+
+#[test]
+fn info_json_has_the_documented_keys_and_true_counts() {
+    let file = common::shared_data("ouster-os1-128/OS-1-128_v2.3.0_1024x10_lb_n3.mcap");
+    let out = sitescan(&["info", "--json", "--check", file.to_str().expect("utf8")]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let info: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    for key in [
+        "file",
+        "format",
+        "message_encodings",
+        "indexed",
+        "message_count",
+        "start_ns",
+        "end_ns",
+        "duration_s",
+        "topics",
+        "role_notes",
+        "errors",
+        "complete",
+        "read_until_ns",
+        "checked",
+    ] {
+        assert!(info.get(key).is_some(), "missing key {key}");
+    }
+    assert_eq!(info["format"], "mcap");
+    assert_eq!(info["message_encodings"], serde_json::json!(["cdr"]));
+    assert_eq!(info["message_count"], 9);
+    let topics = info["topics"].as_array().expect("topics");
+    let raw = topics
+        .iter()
+        .find(|t| t["topic"] == "/os_cloud_node/points")
+        .expect("raw topic");
+    for key in [
+        "topic",
+        "type",
+        "schema_encoding",
+        "message_encoding",
+        "decodable",
+        "role",
+        "role_source",
+        "primary",
+        "count",
+        "first_ns",
+        "last_ns",
+        "rate_hz",
+        "decode_errors",
+    ] {
+        assert!(raw.get(key).is_some(), "missing topic key {key}");
+    }
+    assert_eq!(raw["type"], "sensor_msgs/msg/PointCloud2");
+    assert_eq!(raw["role"], "raw_scan");
+    assert_eq!(raw["role_source"], "well_known_name");
+    assert_eq!(raw["count"], 3);
+    assert!((raw["rate_hz"].as_f64().expect("rate") - 10.0).abs() < 0.05);
+}
+
+#[test]
+fn info_text_and_role_overrides() {
+    let file = common::shared_data("husky-imu-odom/test1.bag");
+    let f = file.to_str().expect("utf8");
+    let out = sitescan(&["info", f]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success());
+    assert!(text.contains("ROS 1 bag v2.0"), "{text}");
+    assert!(
+        text.contains("11865") && text.contains("3952") && text.contains("989"),
+        "{text}"
+    );
+    let out = sitescan(&[
+        "info",
+        "--json",
+        "--role",
+        "/husky_velocity_controller/odom=none",
+        f,
+    ]);
+    let info: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let odom = info["topics"]
+        .as_array()
+        .expect("topics")
+        .iter()
+        .find(|t| t["topic"] == "/husky_velocity_controller/odom")
+        .expect("odom");
+    assert_eq!(odom["role"], serde_json::Value::Null);
+    assert_eq!(odom["role_source"], "override");
+    let bad = sitescan(&["info", "--role", "/x=bogus", f]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown role"));
+}
+
+#[test]
+fn a_missing_file_is_a_clear_error() {
+    let out = sitescan(&["info", "/nonexistent/run.mcap"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("/nonexistent/run.mcap") && err.contains("cannot"),
+        "{err}"
+    );
+}
