@@ -28,4 +28,4 @@ rm -rf "$fixtures"
 export SITESCAN_FIXTURES=$fixtures
 
 # --- The Rust suite ---------------------------------------------------------------------------
-cargo test --workspace --all-targets
+cargo test --workspace
