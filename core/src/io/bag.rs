@@ -182,6 +182,12 @@ impl BagFile {
             }
         }
         found.blocks.sort_by_key(|block| block.offset);
+        // One chunk listed twice would be read twice: its messages doubled, and a small index
+        // could make a reader inflate one chunk thousands of times.
+        if let Some(pair) = found.blocks.windows(2).find(|p| p[0].offset == p[1].offset) {
+            let at = pair[0].offset;
+            return Err(index_err(format!("two chunk infos for the chunk at {at}")));
+        }
         Ok(found.into_catalog(true))
     }
 

@@ -611,6 +611,27 @@ fn damaged_index_falls_back_to_a_scan() {
     assert!(error.detail.contains("no chunk record"), "{error}");
 }
 
+/// One chunk listed by two chunk infos (found by probing the reader with the fuzz seeds'
+/// writer: a 47 KB bag listing one 337-byte bz2 chunk 400 times made a read take 13 s and
+/// 670 MB): the index is refused and the scan reads every chunk once.
+#[test]
+fn chunk_listed_twice_in_the_index_falls_back_to_a_scan() {
+    let writer = sample([Packing::Bz2, Packing::None], true);
+    let mut bytes = writer.build();
+    let first = find(&bytes, b"chunk_pos=", 0) + 10;
+    let second = find(&bytes, b"chunk_pos=", first) + 10;
+    let pos: [u8; 8] = bytes[first..first + 8].try_into().unwrap();
+    bytes[second..second + 8].copy_from_slice(&pos);
+    let bag = open(bytes);
+    let catalog = bag.catalog();
+    assert!(!catalog.indexed);
+    assert_eq!(catalog.blocks.len(), 2);
+    assert_eq!(read_all(&bag).0, writer.messages());
+    let error = catalog.error.as_ref().unwrap();
+    assert_eq!(error.location, "index");
+    assert!(error.detail.contains("two chunk infos"), "{error}");
+}
+
 #[test]
 fn missing_connection_type_names_the_connection() {
     let mut bytes = sample([Packing::None, Packing::None], false).build();

@@ -90,6 +90,128 @@ fn frame(buf: &[u8], start: usize, end: usize) -> (Vec<Framed>, Option<(usize, S
     (out, None)
 }
 
+/// One group of fields of a record body, as far as [`strings_fit`] needs to know its layout.
+#[derive(Clone, Copy)]
+enum Part {
+    /// Fixed-size fields of this many bytes.
+    Fixed(usize),
+    /// A u32 length, then that many bytes.
+    Str,
+    /// A u32 byte length, then string pairs up to it.
+    StrMap,
+    /// A u32 byte length, then fixed-size entries of this many bytes up to it.
+    IntMap(usize),
+}
+
+/// Checks that every string length in a record body fits in the body, before the `mcap` crate
+/// parses it: the crate reserves the declared length of a string up front, so a damaged length
+/// would make it allocate up to 4 GiB for a record of a few bytes. Parts that run past the end
+/// are left to the crate, which fails on them without allocating.
+fn strings_fit(opcode: u8, body: &[u8]) -> Result<(), String> {
+    use Part::*;
+    let layout: &[Part] = match opcode {
+        op::HEADER => &[Str, Str],
+        op::SCHEMA => &[Fixed(2), Str, Str],
+        op::CHANNEL => &[Fixed(4), Str, Str, StrMap],
+        op::CHUNK => &[Fixed(28), Str],
+        op::CHUNK_INDEX => &[Fixed(32), IntMap(10), Fixed(8), Str],
+        op::ATTACHMENT => &[Fixed(16), Str, Str],
+        op::ATTACHMENT_INDEX => &[Fixed(40), Str, Str],
+        op::METADATA => &[Str, StrMap],
+        op::METADATA_INDEX => &[Fixed(16), Str],
+        _ => &[],
+    };
+    let u32_at = |pos: usize| {
+        let b = body.get(pos..pos.checked_add(4)?)?;
+        Some(u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
+    };
+    // Moves `pos` over one string; None when the crate will fail on its own (too short).
+    let string = |pos: &mut usize| -> Result<Option<()>, String> {
+        let Some(len) = u32_at(*pos) else {
+            return Ok(None);
+        };
+        let left = body.len() - (*pos + 4);
+        if len > left {
+            return Err(format!(
+                "record (opcode 0x{opcode:02x}) has a string of {len} bytes at byte {pos} of \
+                 its body, with {left} bytes left"
+            ));
+        }
+        *pos += 4 + len;
+        Ok(Some(()))
+    };
+    let mut pos = 0usize;
+    for part in layout {
+        match *part {
+            Fixed(n) => pos += n,
+            Str => {
+                if string(&mut pos)?.is_none() {
+                    return Ok(());
+                }
+            }
+            StrMap | IntMap(_) => {
+                let Some(byte_len) = u32_at(pos) else {
+                    return Ok(());
+                };
+                pos += 4;
+                let start = pos;
+                while pos - start < byte_len {
+                    match *part {
+                        IntMap(n) => pos += n,
+                        _ => {
+                            for _ in 0..2 {
+                                if string(&mut pos)?.is_none() {
+                                    return Ok(());
+                                }
+                            }
+                        }
+                    }
+                    if pos > body.len() {
+                        return Ok(());
+                    }
+                }
+            }
+        }
+        if pos > body.len() {
+            return Ok(());
+        }
+    }
+    Ok(())
+}
+
+/// `mcap::parse_record` after [`strings_fit`].
+fn parse_record(opcode: u8, body: &[u8]) -> Result<Record<'_>, String> {
+    strings_fit(opcode, body)?;
+    mcap::parse_record(opcode, body).map_err(|e| e.to_string())
+}
+
+/// Runs [`strings_fit`] over the records of the summary section, which `mcap::read::Summary`
+/// parses. A chunk there (the crate would decompress and parse its records) is refused too.
+fn summary_strings_fit(buf: &[u8]) -> Result<(), String> {
+    const FOOTER_AND_MAGIC: usize = 1 + 8 + 20 + 8;
+    let Some(footer) = buf.len().checked_sub(FOOTER_AND_MAGIC).map(|at| &buf[at..]) else {
+        return Ok(());
+    };
+    let summary_start = u64::from_le_bytes(footer[9..17].try_into().unwrap_or_default());
+    let Some(start) = usize::try_from(summary_start)
+        .ok()
+        .filter(|&s| s != 0 && s < buf.len())
+    else {
+        return Ok(());
+    };
+    for r in frame(buf, start, buf.len()).0 {
+        if r.opcode == op::CHUNK {
+            return Err(format!(
+                "chunk record at {} in the summary section",
+                r.offset
+            ));
+        }
+        strings_fit(r.opcode, &buf[r.body.0..r.body.1])
+            .map_err(|e| format!("{e} (summary record at {})", r.offset))?;
+    }
+    Ok(())
+}
+
 fn channel_from(
     id: u16,
     topic: &str,
@@ -165,6 +287,7 @@ impl McapFile {
     /// Uses the file's summary. Ok(false) when there is none or it cannot describe the messages
     /// (an unchunked file, chunks outside the file).
     fn read_summary(&mut self) -> Result<bool, String> {
+        summary_strings_fit(&self.bytes)?;
         let summary = match mcap::read::Summary::read(&self.bytes) {
             Ok(Some(s)) => s,
             Ok(None) => return Ok(false),
@@ -199,7 +322,15 @@ impl McapFile {
         channels.sort_by_key(|c| c.id);
         let mut blocks = Vec::new();
         let mut infos = Vec::new();
+        let mut starts = std::collections::BTreeSet::new();
         for index in &summary.chunk_indexes {
+            // One chunk indexed twice would be read twice (see `read_index` of bag.rs).
+            if !starts.insert(index.chunk_start_offset) {
+                return Err(format!(
+                    "two chunk indexes for the chunk at {}",
+                    index.chunk_start_offset
+                ));
+            }
             let (Some(data_offset), Ok(start)) = (
                 index.compressed_data_offset().ok(),
                 usize::try_from(index.chunk_start_offset),
@@ -301,8 +432,7 @@ impl McapFile {
             let body = &buf[r.body.0..r.body.1];
             match r.opcode {
                 op::MESSAGE => {
-                    let Ok(Record::Message { header, .. }) = mcap::parse_record(r.opcode, body)
-                    else {
+                    let Ok(Record::Message { header, .. }) = parse_record(r.opcode, body) else {
                         error = Some(self.error(
                             "message record",
                             r.offset,
@@ -337,10 +467,10 @@ impl McapFile {
                         }
                     }
                 }
-                op::SCHEMA | op::CHANNEL => match mcap::parse_record(r.opcode, body) {
+                op::SCHEMA | op::CHANNEL => match parse_record(r.opcode, body) {
                     Ok(rec) => note(&mut schemas, &mut channels, rec),
                     Err(e) => {
-                        error = Some(self.error("schema/channel record", r.offset, e.to_string()));
+                        error = Some(self.error("schema/channel record", r.offset, e));
                         break;
                     }
                 },
@@ -393,7 +523,7 @@ impl McapFile {
     ) -> Result<(), ReadError> {
         let buf = self.bytes.clone();
         let body = &buf[r.body.0..r.body.1];
-        let header = match mcap::parse_record(op::CHUNK, body) {
+        let header = match parse_record(op::CHUNK, body) {
             Ok(Record::Chunk { header, data }) => {
                 let data_start = r.body.0 + (data.as_ptr() as usize - body.as_ptr() as usize);
                 (header, (data_start, data_start + data.len()))
@@ -419,11 +549,11 @@ impl McapFile {
         for rec in &inner {
             let body = &content[rec.body.0..rec.body.1];
             if rec.opcode == op::MESSAGE {
-                if let Ok(Record::Message { header, .. }) = mcap::parse_record(rec.opcode, body) {
+                if let Ok(Record::Message { header, .. }) = parse_record(rec.opcode, body) {
                     *counts.entry(u32::from(header.channel_id)).or_default() += 1;
                     n += 1;
                 }
-            } else if let Ok(record) = mcap::parse_record(rec.opcode, body) {
+            } else if let Ok(record) = parse_record(rec.opcode, body) {
                 note(schemas, channels, record);
             }
         }
@@ -584,5 +714,132 @@ impl BlockSource for McapFile {
             }
         });
         (messages, error)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(opcode: u8, body: &[u8]) -> Vec<u8> {
+        let mut out = vec![opcode];
+        out.extend((body.len() as u64).to_le_bytes());
+        out.extend(body);
+        out
+    }
+
+    fn string(s: &str) -> Vec<u8> {
+        let mut out = (s.len() as u32).to_le_bytes().to_vec();
+        out.extend(s.as_bytes());
+        out
+    }
+
+    /// Found by the `recording` fuzz target: a channel record whose topic length is ~4 GiB made
+    /// `mcap::parse_record` reserve that much memory for a record of a few bytes.
+    #[test]
+    fn huge_string_length_in_a_record_is_an_error_not_an_allocation() {
+        let mut file = mcap::MAGIC.to_vec();
+        file.extend(record(
+            op::HEADER,
+            &[string("ros2"), string("test")].concat(),
+        ));
+        let mut channel = vec![1, 0, 0, 0];
+        channel.extend(0xFFFF_FFF0u32.to_le_bytes());
+        channel.extend(b"/topic");
+        file.extend(record(op::CHANNEL, &channel));
+        file.extend(record(op::DATA_END, &[0; 4]));
+        file.extend(record(op::FOOTER, &[0; 20]));
+        file.extend(mcap::MAGIC);
+        let mcap = McapFile::from_bytes(Path::new("t.mcap"), Bytes::from(file)).expect("opens");
+        let error = mcap.catalog.error.as_ref().expect("damage reported");
+        let text = error.to_string();
+        assert!(text.contains("string of 4294967280 bytes"), "{text}");
+        assert!(mcap.catalog.channels.is_empty());
+    }
+
+    /// A summary listing one chunk twice (see `chunk_listed_twice_in_the_index_falls_back_to_a_scan`
+    /// in bag_tests.rs): refused, the scan reads the chunk once.
+    #[test]
+    fn chunk_indexed_twice_falls_back_to_scanning() {
+        use crate::io::{McapWriter, Message};
+        use crate::types::{PoseStamped, Time};
+        let mut w = McapWriter::new(std::io::Cursor::new(Vec::new())).expect("writer");
+        for i in 0..3 {
+            let pose = PoseStamped {
+                stamp: Time::from_ns(i),
+                frame_id: "map".into(),
+                pose: Default::default(),
+            };
+            w.write("/pose", Time::from_ns(i), &Message::Pose(pose))
+                .expect("write");
+        }
+        let file = w.finish().expect("finish").into_inner();
+        let footer = file.len() - 37;
+        let summary_start =
+            u64::from_le_bytes(file[footer + 9..footer + 17].try_into().unwrap()) as usize;
+        let index = frame(&file, summary_start, file.len())
+            .0
+            .into_iter()
+            .find(|r| r.opcode == op::CHUNK_INDEX)
+            .expect("chunk index in the summary");
+        let copy = file[index.offset..index.body.1].to_vec();
+        let mut doubled = file[..index.body.1].to_vec();
+        doubled.extend(&copy);
+        doubled.extend(&file[index.body.1..]);
+        // Footer: summary offsets moved by the copy, CRC not checked (0).
+        let footer = doubled.len() - 37;
+        let offsets = u64::from_le_bytes(doubled[footer + 17..footer + 25].try_into().unwrap());
+        let moved = offsets + copy.len() as u64;
+        doubled[footer + 17..footer + 25].copy_from_slice(&moved.to_le_bytes());
+        doubled[footer + 25..footer + 29].copy_from_slice(&[0; 4]);
+        assert_eq!(
+            mcap::read::Summary::read(&doubled)
+                .unwrap()
+                .unwrap()
+                .chunk_indexes
+                .len(),
+            2
+        );
+        let mcap = McapFile::from_bytes(Path::new("t.mcap"), Bytes::from(doubled)).expect("opens");
+        assert!(!mcap.catalog.indexed);
+        assert_eq!(mcap.catalog.blocks.len(), 1);
+        assert_eq!(mcap.catalog.message_counts, vec![(1, 3)]);
+        let text = mcap.catalog.error.as_ref().expect("noted").to_string();
+        assert!(text.contains("two chunk indexes"), "{text}");
+    }
+
+    /// The same in the summary section, which `mcap::read::Summary` parses: the summary is
+    /// refused and the file is scanned instead.
+    #[test]
+    fn huge_string_length_in_the_summary_falls_back_to_scanning() {
+        use crate::io::{McapWriter, Message};
+        use crate::types::{PoseStamped, Time};
+        let mut w = McapWriter::new(std::io::Cursor::new(Vec::new())).expect("writer");
+        let pose = PoseStamped {
+            stamp: Time::from_ns(5),
+            frame_id: "map".into(),
+            pose: Default::default(),
+        };
+        w.write("/pose", Time::from_ns(5), &Message::Pose(pose))
+            .expect("write");
+        let mut file = w.finish().expect("finish").into_inner();
+        let footer = file.len() - 37;
+        let summary_start =
+            u64::from_le_bytes(file[footer + 9..footer + 17].try_into().unwrap()) as usize;
+        let channel = frame(&file, summary_start, file.len())
+            .0
+            .into_iter()
+            .find(|r| r.opcode == op::CHANNEL)
+            .expect("channel in the summary");
+        let topic_len = channel.body.0 + 4;
+        file[topic_len..topic_len + 4].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
+        let mcap = McapFile::from_bytes(Path::new("t.mcap"), Bytes::from(file)).expect("opens");
+        assert!(!mcap.catalog.indexed);
+        assert_eq!(mcap.catalog.channels.len(), 1);
+        let text = mcap.catalog.error.as_ref().expect("noted").to_string();
+        assert!(
+            text.contains("summary unreadable") && text.contains("string of"),
+            "{text}"
+        );
     }
 }

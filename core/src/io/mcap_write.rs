@@ -9,8 +9,10 @@ use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
+use super::cloud_layout::RawCloud;
 use super::msgs::{Message, MessageKind, encode};
 use super::schemas::ros2msg;
+use super::wire::WireWriter;
 use crate::types::Time;
 
 #[derive(Debug, thiserror::Error)]
@@ -113,6 +115,44 @@ impl<W: Write + Seek> McapWriter<W> {
         let name = kind.ros2_name();
         let id = self.channel(topic, &name, "ros2msg", ros2msg(kind).as_bytes(), "cdr")?;
         self.write_raw(id, log_time, &encode(message, false))
+    }
+
+    /// Writes a PointCloud2 with the caller's field layout (Ouster raw clouds, label clouds).
+    pub fn write_cloud(
+        &mut self,
+        topic: &str,
+        log_time: Time,
+        cloud: &RawCloud,
+    ) -> Result<(), WriteError> {
+        let kind = MessageKind::PointCloud2;
+        let id = self.channel(
+            topic,
+            &kind.ros2_name(),
+            "ros2msg",
+            ros2msg(kind).as_bytes(),
+            "cdr",
+        )?;
+        self.write_raw(id, log_time, &cloud.encode_cdr())
+    }
+
+    /// Writes a `std_msgs/msg/String`: sitescan's JSON topics (ground truth, mission state) ride
+    /// in it, so that every channel of a sitescan recording is ROS 2 CDR.
+    pub fn write_string(
+        &mut self,
+        topic: &str,
+        log_time: Time,
+        text: &str,
+    ) -> Result<(), WriteError> {
+        let id = self.channel(
+            topic,
+            "std_msgs/msg/String",
+            "ros2msg",
+            b"string data\n",
+            "cdr",
+        )?;
+        let mut w = WireWriter::cdr();
+        w.string(text);
+        self.write_raw(id, log_time, &w.finish())
     }
 
     /// Writes a JSON message (schema encoding `jsonschema`), for sitescan's own mission topics.

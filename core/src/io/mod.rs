@@ -7,6 +7,7 @@
 //! (containers) -> `raw` (their common records) -> `merge` (ordering) -> [`Recording`].
 
 mod bag;
+mod cloud_layout;
 mod error;
 mod info;
 mod mcap_read;
@@ -23,6 +24,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 pub use bag::BagFile;
+pub use cloud_layout::{CloudLayout, FieldType, RawCloud};
 pub use error::ReadError;
 pub use info::{RecordingInfo, TopicInfo};
 pub use mcap_read::McapFile;

@@ -306,7 +306,12 @@ fn choose_primaries(out: &mut RoleAssignment) {
         };
         candidates.sort_by_key(|&i| rank(&out.topics[i]));
         out.topics[candidates[0]].primary = true;
-        if candidates.len() > 1 {
+        // Passing over a well-known name of lower preference (LIO-SAM's path when its
+        // odometry is there) goes without saying; passing over any other topic is reported.
+        let passed_over_unknown = candidates[1..]
+            .iter()
+            .any(|&i| out.topics[i].source != Some(RoleSource::WellKnownName));
+        if passed_over_unknown {
             let others: Vec<&str> = candidates[1..]
                 .iter()
                 .map(|&i| out.topics[i].topic.as_str())
