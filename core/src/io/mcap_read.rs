@@ -605,11 +605,17 @@ impl McapFile {
         let content = match compression {
             "" => compressed,
             "zstd" => {
-                let mut out = Vec::with_capacity(size);
-                zstd::stream::read::Decoder::new(&compressed[..])
-                    .and_then(|d| d.take(size as u64 + 1).read_to_end(&mut out))
-                    .map_err(|e| self.error(location(), offset, format!("zstd: {e}")))?;
-                Bytes::from(out)
+                // One call into zstd with the declared size; the streaming decoder below is
+                // only the fallback that explains what went wrong.
+                if let Ok(out) = zstd::bulk::decompress(&compressed, size) {
+                    Bytes::from(out)
+                } else {
+                    let mut out = Vec::with_capacity(size);
+                    zstd::stream::read::Decoder::new(&compressed[..])
+                        .and_then(|d| d.take(size as u64 + 1).read_to_end(&mut out))
+                        .map_err(|e| self.error(location(), offset, format!("zstd: {e}")))?;
+                    Bytes::from(out)
+                }
             }
             "lz4" => {
                 let mut out = Vec::with_capacity(size);

@@ -243,10 +243,13 @@ impl Recording {
         let ids = self.kinds.iter().filter(|k| k.1.is_some()).map(|k| k.0);
         let mut stream = MessageStream::new(self.source.as_ref()).with_channels(ids);
         stream.seek(start.as_log_time());
-        stream.filter_map(move |raw| match raw {
-            Ok(raw) => self.decode(&raw).transpose(),
-            Err(e) => Some(Err(e)),
-        })
+        // Decoding runs in the read-ahead, on every core, right after each block loads.
+        stream
+            .map_ahead(move |raw| self.decode(&raw))
+            .filter_map(|item| match item {
+                Ok(decoded) => decoded.transpose(),
+                Err(e) => Some(Err(e)),
+            })
     }
 
     /// Decoded messages of every decodable topic, in log-time order.
