@@ -6,7 +6,10 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{CommandFactory, Parser, Subcommand};
+mod map_png;
+mod sim_cmd;
+
+use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
 use sitescan_core::io::{Recording, RecordingInfo, RoleOverride};
 
 /// sitescan: find and scan scaffolds on construction sites, map buildings for drone flights.
@@ -35,6 +38,51 @@ enum Command {
         #[arg(long = "role", value_name = "TOPIC=ROLE")]
         roles: Vec<RoleOverride>,
     },
+    /// Simulate a robot walking a survey route through a generated construction site and write
+    /// the run as a ROS 2 MCAP laid out like a real robot's, with the ground truth beside it.
+    Sim {
+        /// Site seed (seeds from 10000 up are kept for evaluation). Without it: the built-in demo site.
+        #[arg(long = "site")]
+        seed: Option<u64>,
+        /// Site config (TOML; `--print-config` shows every parameter and its default).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        #[arg(long, value_enum, default_value_t = RobotArg::Dog)]
+        robot: RobotArg,
+        /// Simulated seconds (default: until the survey route is walked).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// The MCAP to write.
+        #[arg(long, required_unless_present = "print_config")]
+        out: Option<PathBuf>,
+        /// Add a small SLAM drift to the registered cloud and odometry.
+        #[arg(long)]
+        drift: bool,
+        /// Threads for ray casting (default: all cores). The output does not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print the run's summary as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Print the default site config (every parameter with its default) and exit.
+        #[arg(long)]
+        print_config: bool,
+    },
+    /// Render a recording's registered map to a PNG: top and oblique views, coloured by height.
+    MapPng {
+        file: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Height of the picture in pixels (it is twice as wide).
+        #[arg(long, default_value_t = 900)]
+        size: usize,
+    },
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum RobotArg {
+    Dog,
+    Ugv,
 }
 
 fn main() -> ExitCode {
@@ -52,6 +100,41 @@ fn main() -> ExitCode {
             check,
             roles,
         }) => info(&file, json, check, &roles),
+        Some(Command::MapPng { file, out, size }) => {
+            map_png::run(&file, &out, size).map(|n| println!("{}: {n} map voxels", out.display()))
+        }
+        Some(Command::Sim {
+            seed,
+            config,
+            robot,
+            duration,
+            out,
+            drift,
+            threads,
+            json,
+            print_config,
+        }) => {
+            if print_config {
+                print!("{}", sitescan_core::sim::SiteConfig::default_toml());
+                Ok(())
+            } else {
+                let robot = match robot {
+                    RobotArg::Dog => sitescan_core::sim::RobotKind::Dog,
+                    RobotArg::Ugv => sitescan_core::sim::RobotKind::Ugv,
+                };
+                let out = out.unwrap_or_default();
+                let args = sim_cmd::SimArgs {
+                    seed,
+                    config: config.as_deref(),
+                    robot,
+                    duration_s: duration,
+                    out: &out,
+                    drift,
+                    threads,
+                };
+                sim_cmd::run(&args).and_then(|summary| sim_cmd::print_summary(&summary, json))
+            }
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,6 +7,8 @@
 //! - [`types`]: time, poses, point clouds, twists, laser scans, occupancy grids, images.
 //! - [`io`]: recordings in (MCAP with ROS 2 CDR or ROS 1 messages, ROS 1 `.bag`) and out
 //!   (sitescan's own MCAP), message decoding, topic roles.
+//! - [`sim`]: simulated construction sites, sensors, robots and their ground truth.
 
 pub mod io;
+pub mod sim;
 pub mod types;

@@ -1,9 +1,10 @@
 //! Core data types: what every part of sitescan speaks.
 //!
 //! Owns time ([`Time`]), poses ([`Pose2`], [`Pose3`], stamped forms), point clouds as struct of
-//! arrays ([`PointCloud`]), [`Twist`], [`Imu`], [`Odometry`], [`LaserScan`], [`OccupancyGrid`]
-//! and images. Knows nothing of files or wire formats (that is `io`).
+//! arrays ([`PointCloud`]), [`Twist`], [`Imu`], [`Odometry`], [`LaserScan`], [`OccupancyGrid`],
+//! images, and the [`RobotCommand`]s a mission gives a robot. Knows nothing of files or wire formats (that is `io`).
 
+mod command;
 mod grid;
 mod image;
 mod laser;
@@ -11,6 +12,7 @@ mod pointcloud;
 mod pose;
 mod time;
 
+pub use command::RobotCommand;
 pub use grid::{GridCell, OccupancyGrid};
 pub use image::{CompressedImage, Image};
 pub use laser::LaserScan;

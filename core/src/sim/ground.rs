@@ -1,0 +1,796 @@
+//! The ground: a triangulated heightfield with gentle undulations and a few cm of roughness.
+//!
+//! Owns the heights (one per grid vertex, every cell split into two triangles along its
+//! u + v = 1 diagonal), [`Ground::height_at`] (what `Terrain::ground_height_m` answers) and the
+//! ray march that finds the first triangle a beam meets. Both read the same triangles, so a ray
+//! hit lies on `height_at` to rounding. Beyond the grid the ground is the flat plane
+//! `z = outside_z` (the heights taper to it at the grid's border, so there is no step).
+//!
+//! The march is a two-level 2D DDA: 8 x 8-cell tiles with their highest vertex are skipped while
+//! the ray stays above them; only the cells of the tile where the ray comes down are tested, each
+//! exactly (the height along the ray is linear inside a triangle, so the root is one division).
+//! Rays that leave the band [lowest, highest] vertex never enter the grid walk at all: a beam
+//! pointing up from above the ground costs a few comparisons.
+
+use nalgebra::{Point3, Vector3};
+use rand::{Rng, RngExt};
+
+use super::config::GroundConfig;
+
+const TILE: usize = 8;
+
+/// The ground surface. `Ground::flat(z)` is the plane z everywhere (for hand-made worlds).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ground {
+    x0: f64,
+    y0: f64,
+    cell_m: f64,
+    inv_cell: f64,
+    /// Vertices per row and per column (0 for a flat ground).
+    nx: usize,
+    ny: usize,
+    heights: Vec<f32>,
+    tiles_x: usize,
+    tiles_y: usize,
+    /// Each tile's best-fit plane and how far its vertices lie below and above it.
+    tile_bounds: Vec<TileBounds>,
+    min_z: f64,
+    max_z: f64,
+    outside_z: f64,
+}
+
+impl Ground {
+    /// The plane `z = z_m` everywhere.
+    pub fn flat(z_m: f64) -> Ground {
+        Ground {
+            x0: 0.0,
+            y0: 0.0,
+            cell_m: 1.0,
+            inv_cell: 1.0,
+            nx: 0,
+            ny: 0,
+            heights: Vec::new(),
+            tiles_x: 0,
+            tiles_y: 0,
+            tile_bounds: Vec::new(),
+            min_z: z_m,
+            max_z: z_m,
+            outside_z: z_m,
+        }
+    }
+
+    /// A heightfield over the square `[-half, half]^2`, `half = region / 2 + margin`, with its
+    /// height at the origin at zero.
+    pub fn generate<R: Rng>(config: &GroundConfig, region_size_m: f64, rng: &mut R) -> Ground {
+        let half = region_size_m * 0.5 + config.margin_m;
+        let cell = config.cell_size_m;
+        let n_cells = ((2.0 * half / cell).ceil() as usize).max(1);
+        let n = n_cells + 1;
+        let x0 = -(n_cells as f64) * cell * 0.5;
+        // Three long waves of random direction and phase; amplitudes 50/30/20 % of the peak.
+        let waves: Vec<(f64, f64, f64, f64)> = [(1.0, 0.5), (0.7, 0.3), (1.45, 0.2)]
+            .iter()
+            .map(|&(scale, share)| {
+                let wavelength =
+                    config.undulation_wavelength_m * scale * rng.random_range(0.85..1.15);
+                let heading: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                let phase: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                let k = std::f64::consts::TAU / wavelength;
+                (
+                    k * heading.cos(),
+                    k * heading.sin(),
+                    phase,
+                    share * config.undulation_amplitude_m,
+                )
+            })
+            .collect();
+        let wave = |x: f64, y: f64| {
+            waves
+                .iter()
+                .map(|&(kx, ky, ph, a)| a * (kx * x + ky * y + ph).cos())
+                .sum::<f64>()
+        };
+        let at_origin = wave(0.0, 0.0);
+        let taper_m = config.margin_m.min(30.0).max(cell);
+        let edge = (n_cells as f64) * cell * 0.5;
+        let window = |c: f64| {
+            let s = ((edge - c.abs()) / taper_m).clamp(0.0, 1.0);
+            s * s * (3.0 - 2.0 * s)
+        };
+        // cos(kx x + ky y + phase) = cos(kx x) cos(ky y + phase) - sin(kx x) sin(ky y + phase):
+        // the trigonometry is done once per row and once per column.
+        let coords: Vec<f64> = (0..n).map(|i| x0 + i as f64 * cell).collect();
+        let along = |k: usize, phase: bool| -> Vec<(f64, f64)> {
+            coords
+                .iter()
+                .map(|&c| {
+                    let (kx, ky, ph, _) = waves[k];
+                    let arg = if phase { ky * c + ph } else { kx * c };
+                    (arg.cos(), arg.sin())
+                })
+                .collect()
+        };
+        let cols: Vec<Vec<(f64, f64)>> = (0..waves.len()).map(|k| along(k, false)).collect();
+        let rows: Vec<Vec<(f64, f64)>> = (0..waves.len()).map(|k| along(k, true)).collect();
+        let windows: Vec<f64> = coords.iter().map(|&c| window(c)).collect();
+        let mut heights = Vec::with_capacity(n * n);
+        for j in 0..n {
+            for i in 0..n {
+                let mut h = -at_origin;
+                for k in 0..waves.len() {
+                    let ((cx, sx), (cy, sy)) = (cols[k][i], rows[k][j]);
+                    h += waves[k].3 * (cx * cy - sx * sy);
+                }
+                if config.roughness_m > 0.0 {
+                    h += rng.random_range(-config.roughness_m..=config.roughness_m);
+                }
+                heights.push((h * windows[i] * windows[j]) as f32);
+            }
+        }
+        // The undulation is zero at the origin, so the start is at z = 0 give or take roughness.
+        Ground::from_heights(x0, x0, cell, n, n, heights, 0.0)
+    }
+
+    /// A heightfield from vertex heights (row-major, `heights[j * nx + i]` at
+    /// `(x0 + i cell, y0 + j cell)`), flat `outside_z` beyond.
+    pub fn from_heights(
+        x0: f64,
+        y0: f64,
+        cell_m: f64,
+        nx: usize,
+        ny: usize,
+        heights: Vec<f32>,
+        outside_z: f64,
+    ) -> Ground {
+        if nx < 2 || ny < 2 || heights.len() != nx * ny || cell_m <= 0.0 {
+            return Ground::flat(outside_z);
+        }
+        let tiles_x = (nx - 1).div_ceil(TILE);
+        let tiles_y = (ny - 1).div_ceil(TILE);
+        let mut tile_bounds = Vec::with_capacity(tiles_x * tiles_y);
+        for ty in 0..tiles_y {
+            for tx in 0..tiles_x {
+                let (i0, i1) = (tx * TILE, ((tx + 1) * TILE).min(nx - 1));
+                let (j0, j1) = (ty * TILE, ((ty + 1) * TILE).min(ny - 1));
+                tile_bounds.push(TileBounds::fit(
+                    &heights,
+                    nx,
+                    (i0, i1),
+                    (j0, j1),
+                    x0,
+                    y0,
+                    cell_m,
+                ));
+            }
+        }
+        let (mut min_z, mut max_z) = (outside_z, outside_z);
+        for &h in &heights {
+            min_z = min_z.min(h as f64);
+            max_z = max_z.max(h as f64);
+        }
+        Ground {
+            x0,
+            y0,
+            cell_m,
+            inv_cell: 1.0 / cell_m,
+            nx,
+            ny,
+            heights,
+            tiles_x,
+            tiles_y,
+            tile_bounds,
+            min_z,
+            max_z,
+            outside_z,
+        }
+    }
+
+    /// Lowest and highest ground anywhere.
+    pub fn z_range(&self) -> (f64, f64) {
+        (self.min_z, self.max_z)
+    }
+
+    #[inline]
+    fn h(&self, i: usize, j: usize) -> f64 {
+        self.heights[j * self.nx + i] as f64
+    }
+
+    /// Cell index and the position inside it, or `None` outside the grid.
+    #[inline]
+    fn locate(&self, x: f64, y: f64) -> Option<(usize, usize, f64, f64)> {
+        if self.nx < 2 || self.ny < 2 {
+            return None;
+        }
+        let gx = (x - self.x0) * self.inv_cell;
+        let gy = (y - self.y0) * self.inv_cell;
+        let (cx, cy) = ((self.nx - 1) as f64, (self.ny - 1) as f64);
+        if !(0.0..=cx).contains(&gx) || !(0.0..=cy).contains(&gy) {
+            return None;
+        }
+        // gx, gy >= 0 here, so truncation is floor.
+        let i = (gx as usize).min(self.nx - 2);
+        let j = (gy as usize).min(self.ny - 2);
+        Some((i, j, gx - i as f64, gy - j as f64))
+    }
+
+    /// Height of the surface at (x, y).
+    pub fn height_at(&self, x: f64, y: f64) -> f64 {
+        let Some((i, j, u, v)) = self.locate(x, y) else {
+            return self.outside_z;
+        };
+        if u + v <= 1.0 {
+            let h00 = self.h(i, j);
+            h00 + u * (self.h(i + 1, j) - h00) + v * (self.h(i, j + 1) - h00)
+        } else {
+            let h11 = self.h(i + 1, j + 1);
+            h11 + (1.0 - u) * (self.h(i, j + 1) - h11) + (1.0 - v) * (self.h(i + 1, j) - h11)
+        }
+    }
+
+    /// Upward unit normal of the surface at (x, y).
+    pub fn normal_at(&self, x: f64, y: f64) -> Vector3<f64> {
+        let Some((i, j, u, v)) = self.locate(x, y) else {
+            return Vector3::z();
+        };
+        let c = self.cell_m;
+        let (gx, gy) = if u + v <= 1.0 {
+            let h00 = self.h(i, j);
+            ((self.h(i + 1, j) - h00) / c, (self.h(i, j + 1) - h00) / c)
+        } else {
+            let h11 = self.h(i + 1, j + 1);
+            ((h11 - self.h(i, j + 1)) / c, (h11 - self.h(i + 1, j)) / c)
+        };
+        Vector3::new(-gx, -gy, 1.0).normalize()
+    }
+
+    /// The first point where the ray meets the ground before `t_max`: distance and normal.
+    pub fn ray_hit(
+        &self,
+        o: &Point3<f64>,
+        d: &Vector3<f64>,
+        t_max: f64,
+    ) -> Option<(f64, Vector3<f64>)> {
+        let ray = Walk::new(o, d);
+        // Only where the ray is inside the band of heights can it meet the ground.
+        let eps = 1e-6;
+        let (mut t0, mut t1) = (0.0f64, t_max);
+        if ray.inv_dz == 0.0 {
+            if o.z > self.max_z + eps || o.z < self.min_z - eps {
+                return None;
+            }
+        } else {
+            let ta = (self.max_z + eps - o.z) * ray.inv_dz;
+            let tb = (self.min_z - eps - o.z) * ray.inv_dz;
+            let (lo, hi) = if ta < tb { (ta, tb) } else { (tb, ta) };
+            t0 = if lo > t0 { lo } else { t0 };
+            t1 = if hi < t1 { hi } else { t1 };
+        }
+        if t0 >= t1 {
+            return None;
+        }
+        if self.nx == 0 {
+            return self.plane_hit(o, d, t0, t1);
+        }
+        // The part of [t0, t1] over the grid.
+        let (gx0, gx1) = (self.x0, self.x0 + (self.nx - 1) as f64 * self.cell_m);
+        let (gy0, gy1) = (self.y0, self.y0 + (self.ny - 1) as f64 * self.cell_m);
+        let (mut g0, mut g1) = (t0, t1);
+        for (oc, inv, lo, hi) in [(o.x, ray.inv_dx, gx0, gx1), (o.y, ray.inv_dy, gy0, gy1)] {
+            if inv == 0.0 {
+                if oc < lo || oc > hi {
+                    g0 = f64::INFINITY;
+                }
+            } else {
+                let (a, b) = ((lo - oc) * inv, (hi - oc) * inv);
+                let (a, b) = if a < b { (a, b) } else { (b, a) };
+                g0 = if a > g0 { a } else { g0 };
+                g1 = if b < g1 { b } else { g1 };
+            }
+        }
+        if g0 >= g1 {
+            return self.plane_hit(o, d, t0, t1);
+        }
+        if let Some(hit) = self.plane_hit(o, d, t0, g0) {
+            return Some(hit);
+        }
+        if let Some(hit) = self.march(o, d, &ray, g0, g1) {
+            return Some(hit);
+        }
+        self.plane_hit(o, d, g1, t1)
+    }
+
+    fn plane_hit(
+        &self,
+        o: &Point3<f64>,
+        d: &Vector3<f64>,
+        t0: f64,
+        t1: f64,
+    ) -> Option<(f64, Vector3<f64>)> {
+        if d.z >= 0.0 || t0 >= t1 {
+            return None;
+        }
+        let t = (self.outside_z - o.z) / d.z;
+        (t >= t0 && t < t1).then_some((t.max(0.0), Vector3::z()))
+    }
+
+    /// Tile walk over [t0, t1] (inside the grid), cell walk inside tiles the ray comes down into.
+    fn march(
+        &self,
+        o: &Point3<f64>,
+        d: &Vector3<f64>,
+        ray: &Walk,
+        t0: f64,
+        t1: f64,
+    ) -> Option<(f64, Vector3<f64>)> {
+        let tile_m = self.cell_m * TILE as f64;
+        let grid = |size: f64, inv_size: f64, nx: usize, ny: usize| Grid2 {
+            x0: self.x0,
+            y0: self.y0,
+            size,
+            inv_size,
+            nx,
+            ny,
+        };
+        let tile_grid = grid(
+            tile_m,
+            self.inv_cell / TILE as f64,
+            self.tiles_x,
+            self.tiles_y,
+        );
+        let cell_grid = grid(self.cell_m, self.inv_cell, self.nx - 1, self.ny - 1);
+        let mut tiles = Dda::new(&tile_grid, ray, t0, t1);
+        // The lowest point of a piece of the ray is its far end going down, its near end going up.
+        let down = d.z < 0.0;
+        let mut first = true;
+        while let Some((tx, ty, s0, s1)) = tiles.next() {
+            // Above the tile's plane the ray's height is linear in t: g(t) = g0 + g1 t. It can
+            // only meet the tile where g lies within the vertices' residuals [lo, hi]; above
+            // that it is over the ground, below it under (having met it, entering from above).
+            let b = &self.tile_bounds[ty * self.tiles_x + tx];
+            let g0 = o.z - (b.z + b.slope_x * (o.x - b.x) + b.slope_y * (o.y - b.y));
+            let g1 = d.z - b.slope_x * d.x - b.slope_y * d.y;
+            let (ga, gb) = (g0 + g1 * s0, g0 + g1 * s1);
+            let (lo, hi) = (b.lo - 1e-6, b.hi + 1e-6);
+            if ga > hi && gb > hi {
+                first = false;
+                continue;
+            }
+            if first && ga < lo {
+                // The ray starts under the ground.
+                let p = o + d * s0;
+                return Some((s0, self.normal_at(p.x, p.y)));
+            }
+            first = false;
+            let (mut s0, mut s1) = (s0, s1);
+            if g1 != 0.0 {
+                let inv = 1.0 / g1;
+                let (ta, tb) = ((hi - g0) * inv, (lo - g0) * inv);
+                let (ta, tb) = if ta < tb { (ta, tb) } else { (tb, ta) };
+                s0 = if ta > s0 { ta } else { s0 };
+                s1 = if tb + 1e-9 < s1 { tb + 1e-9 } else { s1 };
+            }
+            if s0 >= s1 {
+                continue;
+            }
+            let mut cells = Dda::new(&cell_grid, ray, s0, s1);
+            while let Some((i, j, c0, c1)) = cells.next() {
+                let z_low = o.z + d.z * if down { c1 } else { c0 };
+                if let Some(hit) = self.cell_hit(i, j, o, d, ray, c0, c1, z_low) {
+                    return Some(hit);
+                }
+            }
+        }
+        None
+    }
+
+    /// The ray against the two triangles of cell (i, j) over [c0, c1], whose lowest point is at
+    /// `z_low`. Skips the cell at once when the ray stays above its highest vertex (most cells);
+    /// otherwise the height above the triangle is linear along each piece of the ray, so its
+    /// root is one division.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn cell_hit(
+        &self,
+        i: usize,
+        j: usize,
+        o: &Point3<f64>,
+        d: &Vector3<f64>,
+        ray: &Walk,
+        c0: f64,
+        c1: f64,
+        z_low: f64,
+    ) -> Option<(f64, Vector3<f64>)> {
+        let k = j * self.nx + i;
+        let (Some(&h00), Some(&h10), Some(&h01), Some(&h11)) = (
+            self.heights.get(k),
+            self.heights.get(k + 1),
+            self.heights.get(k + self.nx),
+            self.heights.get(k + self.nx + 1),
+        ) else {
+            return None;
+        };
+        let top = fmax(fmax(h00, h10), fmax(h01, h11));
+        if z_low > top as f64 {
+            return None;
+        }
+        let (h00, h10, h01, h11) = (h00 as f64, h10 as f64, h01 as f64, h11 as f64);
+        let inv = self.inv_cell;
+        let u0 = (o.x + d.x * c0 - (self.x0 + i as f64 * self.cell_m)) * inv;
+        let v0 = (o.y + d.y * c0 - (self.y0 + j as f64 * self.cell_m)) * inv;
+        let (du, dv) = (d.x * inv, d.y * inv);
+        // Above-ground height of the ray at t, over the lower (u + v <= 1) or upper triangle.
+        let above = |t: f64, lower: bool| {
+            let (u, v) = (u0 + du * (t - c0), v0 + dv * (t - c0));
+            let h = if lower {
+                h00 + u * (h10 - h00) + v * (h01 - h00)
+            } else {
+                h11 + (1.0 - u) * (h01 - h11) + (1.0 - v) * (h10 - h11)
+            };
+            o.z + d.z * t - h
+        };
+        let normal = |lower: bool| {
+            let (gx, gy) = if lower {
+                (h10 - h00, h01 - h00)
+            } else {
+                (h11 - h01, h11 - h10)
+            };
+            let (nx, ny) = (-gx * inv, -gy * inv);
+            let scale = 1.0 / (nx * nx + ny * ny + 1.0).sqrt();
+            Vector3::new(nx * scale, ny * scale, scale)
+        };
+        let (s0, ds) = (u0 + v0, du + dv);
+        // Where the ray crosses the diagonal u + v = 1 (1 / (dx + dy) is precomputed).
+        let tc = if ray.inv_dxy != 0.0 {
+            c0 + (1.0 - s0) * self.cell_m * ray.inv_dxy
+        } else {
+            f64::INFINITY
+        };
+        let pieces = if tc > c0 && tc < c1 {
+            [(c0, tc), (tc, c1)]
+        } else {
+            [(c0, c1), (c1, c1)]
+        };
+        for (n, &(ta, tb)) in pieces.iter().enumerate() {
+            if tb <= ta && n > 0 {
+                break;
+            }
+            let lower = s0 + ds * (0.5 * (ta + tb) - c0) <= 1.0;
+            let fa = above(ta, lower);
+            if fa <= 0.0 && n == 0 {
+                // Already at or below the surface where this cell starts (a ray from underground,
+                // or rounding at a cell edge): the hit is here.
+                return Some((ta, normal(lower)));
+            }
+            let fb = above(tb, lower);
+            if fb <= 0.0 {
+                let t = if fa > 0.0 {
+                    ta + (tb - ta) * fa / (fa - fb)
+                } else {
+                    ta
+                };
+                return Some((t, normal(lower)));
+            }
+        }
+        None
+    }
+
+    /// Lowest and highest ground over a set of points (e.g. a footprint's corners and inside).
+    pub fn range_over(&self, points: impl IntoIterator<Item = (f64, f64)>) -> (f64, f64) {
+        points
+            .into_iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (x, y)| {
+                let h = self.height_at(x, y);
+                (lo.min(h), hi.max(h))
+            })
+    }
+
+    /// Lowest and highest ground under an oriented rectangle, sampled at the cell size.
+    pub fn range_under_rect(
+        &self,
+        center: (f64, f64),
+        half: (f64, f64),
+        yaw_rad: f64,
+    ) -> (f64, f64) {
+        let (c, s) = (yaw_rad.cos(), yaw_rad.sin());
+        let step = self.cell_m.max(0.1);
+        let nu = ((2.0 * half.0 / step).ceil() as usize).clamp(1, 400);
+        let nv = ((2.0 * half.1 / step).ceil() as usize).clamp(1, 400);
+        let points = (0..=nu).flat_map(move |a| {
+            (0..=nv).map(move |b| {
+                let u = -half.0 + 2.0 * half.0 * a as f64 / nu as f64;
+                let v = -half.1 + 2.0 * half.1 * b as f64 / nv as f64;
+                (center.0 + c * u - s * v, center.1 + s * u + c * v)
+            })
+        });
+        self.range_over(points)
+    }
+}
+
+/// A tile's best-fit plane `z + slope_x (x - x0) + slope_y (y - y0)` (through its centre
+/// (x0, y0)) and the lowest and highest residual of its vertices. Inside a triangle the
+/// surface's residual is linear, so the vertices bound it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct TileBounds {
+    x: f64,
+    y: f64,
+    z: f64,
+    slope_x: f64,
+    slope_y: f64,
+    lo: f64,
+    hi: f64,
+}
+
+impl TileBounds {
+    fn fit(
+        heights: &[f32],
+        nx: usize,
+        (i0, i1): (usize, usize),
+        (j0, j1): (usize, usize),
+        x0: f64,
+        y0: f64,
+        cell: f64,
+    ) -> TileBounds {
+        let (ic, jc) = (0.5 * (i0 + i1) as f64, 0.5 * (j0 + j1) as f64);
+        let (mut n, mut sum, mut sxh, mut syh, mut sxx, mut syy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for j in j0..=j1 {
+            for i in i0..=i1 {
+                let (u, v, h) = (
+                    (i as f64 - ic) * cell,
+                    (j as f64 - jc) * cell,
+                    heights[j * nx + i] as f64,
+                );
+                n += 1.0;
+                sum += h;
+                sxh += u * h;
+                syh += v * h;
+                sxx += u * u;
+                syy += v * v;
+            }
+        }
+        // A regular grid: the x and y slopes decouple.
+        let slope_x = if sxx > 0.0 { sxh / sxx } else { 0.0 };
+        let slope_y = if syy > 0.0 { syh / syy } else { 0.0 };
+        let (x, y, z) = (x0 + ic * cell, y0 + jc * cell, sum / n);
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for j in j0..=j1 {
+            for i in i0..=i1 {
+                let plane =
+                    z + slope_x * (x0 + i as f64 * cell - x) + slope_y * (y0 + j as f64 * cell - y);
+                let r = heights[j * nx + i] as f64 - plane;
+                lo = lo.min(r);
+                hi = hi.max(r);
+            }
+        }
+        TileBounds {
+            x,
+            y,
+            z,
+            slope_x,
+            slope_y,
+            lo,
+            hi,
+        }
+    }
+}
+
+/// A ray's direction with its inverse, for grid walks.
+struct Walk {
+    ox: f64,
+    oy: f64,
+    dx: f64,
+    dy: f64,
+    /// 1 / d, or 0 along an axis the ray does not move on.
+    inv_dx: f64,
+    inv_dy: f64,
+    inv_dz: f64,
+    /// 1 / (dx + dy), or 0: for crossing a cell's diagonal.
+    inv_dxy: f64,
+}
+
+impl Walk {
+    fn new(o: &Point3<f64>, d: &Vector3<f64>) -> Walk {
+        let inv = |v: f64| if v.abs() > 1e-12 { 1.0 / v } else { 0.0 };
+        Walk {
+            ox: o.x,
+            oy: o.y,
+            dx: d.x,
+            dy: d.y,
+            inv_dx: inv(d.x),
+            inv_dy: inv(d.y),
+            inv_dz: inv(d.z),
+            inv_dxy: inv(d.x + d.y),
+        }
+    }
+}
+
+/// A square grid of `nx` x `ny` cells of `size` from (x0, y0).
+struct Grid2 {
+    x0: f64,
+    y0: f64,
+    size: f64,
+    inv_size: f64,
+    nx: usize,
+    ny: usize,
+}
+
+/// 2D grid walk (Amanatides & Woo) of a ray over [t0, t1]: yields (i, j, t_enter, t_exit).
+struct Dda {
+    i: isize,
+    j: isize,
+    nx: isize,
+    ny: isize,
+    step_i: isize,
+    step_j: isize,
+    t_next_x: f64,
+    t_next_y: f64,
+    dt_x: f64,
+    dt_y: f64,
+    t: f64,
+    t_end: f64,
+}
+
+impl Dda {
+    #[inline]
+    fn new(g: &Grid2, w: &Walk, t0: f64, t1: f64) -> Dda {
+        // Truncation is floor here: negative positions clamp to cell 0 either way.
+        let cell = |p: f64, origin: f64, n: usize| {
+            (((p - origin) * g.inv_size).max(0.0) as isize).min(n as isize - 1)
+        };
+        let (px, py) = (w.ox + w.dx * t0, w.oy + w.dy * t0);
+        let (i, j) = (cell(px, g.x0, g.nx), cell(py, g.y0, g.ny));
+        let axis = |p: f64, inv: f64, origin: f64, c: isize| -> (isize, f64, f64) {
+            if inv > 0.0 {
+                (
+                    1,
+                    t0 + (origin + (c + 1) as f64 * g.size - p) * inv,
+                    g.size * inv,
+                )
+            } else if inv < 0.0 {
+                (
+                    -1,
+                    t0 + (origin + c as f64 * g.size - p) * inv,
+                    -g.size * inv,
+                )
+            } else {
+                (0, f64::INFINITY, f64::INFINITY)
+            }
+        };
+        let (step_i, t_next_x, dt_x) = axis(px, w.inv_dx, g.x0, i);
+        let (step_j, t_next_y, dt_y) = axis(py, w.inv_dy, g.y0, j);
+        Dda {
+            i,
+            j,
+            nx: g.nx as isize,
+            ny: g.ny as isize,
+            step_i,
+            step_j,
+            t_next_x,
+            t_next_y,
+            dt_x,
+            dt_y,
+            t: t0,
+            t_end: t1,
+        }
+    }
+
+    /// The next cell; the step is written as selects so that it compiles without a branch.
+    #[inline]
+    fn next(&mut self) -> Option<(usize, usize, f64, f64)> {
+        if self.t >= self.t_end
+            || self.i < 0
+            || self.j < 0
+            || self.i >= self.nx
+            || self.j >= self.ny
+        {
+            return None;
+        }
+        let along_x = self.t_next_x < self.t_next_y;
+        let mut exit = if along_x {
+            self.t_next_x
+        } else {
+            self.t_next_y
+        };
+        exit = if exit > self.t_end { self.t_end } else { exit };
+        exit = if exit < self.t { self.t } else { exit };
+        let out = (self.i as usize, self.j as usize, self.t, exit);
+        self.t = exit;
+        self.i += if along_x { self.step_i } else { 0 };
+        self.j += if along_x { 0 } else { self.step_j };
+        self.t_next_x += if along_x { self.dt_x } else { 0.0 };
+        self.t_next_y += if along_x { 0.0 } else { self.dt_y };
+        Some(out)
+    }
+}
+
+#[inline(always)]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b { a } else { b }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::SeedableRng;
+    use rand_pcg::Pcg64;
+
+    use super::*;
+
+    fn rough_ground() -> Ground {
+        let config = GroundConfig {
+            roughness_m: 0.05,
+            margin_m: 20.0,
+            ..GroundConfig::default()
+        };
+        Ground::generate(&config, 40.0, &mut Pcg64::seed_from_u64(3))
+    }
+
+    #[test]
+    fn a_ray_straight_down_hits_the_ground_at_its_height() {
+        let ground = rough_ground();
+        for k in 0..200 {
+            let (x, y) = (-25.0 + 0.37 * k as f64, 13.0 - 0.21 * k as f64);
+            let (t, n) = ground
+                .ray_hit(&Point3::new(x, y, 10.0), &-Vector3::z(), 100.0)
+                .unwrap();
+            assert!(
+                (10.0 - t - ground.height_at(x, y)).abs() < 1e-9,
+                "at ({x}, {y})"
+            );
+            assert!(n.z > 0.9);
+        }
+        assert!(
+            ground.height_at(0.0, 0.0).abs() < 0.06,
+            "start is near z = 0"
+        );
+    }
+
+    #[test]
+    fn shallow_rays_land_on_the_surface_they_report() {
+        let ground = rough_ground();
+        let origin = Point3::new(0.5, -0.3, ground.height_at(0.5, -0.3) + 0.6);
+        for k in 0..360 {
+            let az = k as f64 * std::f64::consts::TAU / 360.0;
+            let el = -0.01 - 0.3 * (k % 7) as f64 / 7.0;
+            let d = Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+            let Some((t, _)) = ground.ray_hit(&origin, &d, 500.0) else {
+                panic!("ray {k} misses the ground")
+            };
+            let p = origin + d * t;
+            assert!(
+                (p.z - ground.height_at(p.x, p.y)).abs() < 1e-6,
+                "ray {k}: {} vs {}",
+                p.z,
+                ground.height_at(p.x, p.y)
+            );
+            // Nothing nearer: the ray is above the ground just before the hit.
+            let q = origin + d * (t * 0.98);
+            assert!(q.z > ground.height_at(q.x, q.y));
+        }
+    }
+
+    #[test]
+    fn the_ground_meets_the_flat_plane_beyond_the_grid() {
+        let ground = rough_ground();
+        assert_eq!(ground.height_at(500.0, 0.0), 0.0);
+        assert!(
+            ground.height_at(39.9, 0.0).abs() < 1e-3,
+            "tapered at the border"
+        );
+        let (t, _) = ground
+            .ray_hit(
+                &Point3::new(0.0, 0.0, 2.0),
+                &Vector3::new(1.0, 0.0, -0.002).normalize(),
+                2000.0,
+            )
+            .unwrap();
+        assert!(t > 900.0, "hits the plane far away, {t}");
+        assert!(
+            ground
+                .ray_hit(
+                    &Point3::new(0.0, 0.0, 2.0),
+                    &Vector3::new(1.0, 0.0, 0.1).normalize(),
+                    2000.0
+                )
+                .is_none()
+        );
+    }
+}
