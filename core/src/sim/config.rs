@@ -255,189 +255,61 @@ pub enum ConfigError {
 
 /// Every key in print order, with its one-line reason. A path without a dot that names a table
 /// opens a section. `default_toml` prints from this list; a test checks it covers every field.
+#[rustfmt::skip]
 const DOCS: &[(&str, &str)] = &[
-    (
-        "region_size_m",
-        "side of the square region of interest around the origin (m); everything is placed inside",
-    ),
-    (
-        "start_clear_radius_m",
-        "radius of the empty disc around the robot's start at (0, 0) (m)",
-    ),
-    (
-        "walkable_gap_m",
-        "least free gap between any two objects, so a robot dog can walk between them (m)",
-    ),
-    (
-        "ground",
-        "the ground: smooth undulations plus a few cm of roughness, a triangulated heightfield",
-    ),
-    (
-        "ground.cell_size_m",
-        "heightfield cell size (m); rays and ground_height_m use the same triangles",
-    ),
-    (
-        "ground.undulation_amplitude_m",
-        "peak height of the gentle slopes (m), a sum of three long waves",
-    ),
-    (
-        "ground.undulation_wavelength_m",
-        "typical wavelength of the slopes (m)",
-    ),
-    (
-        "ground.roughness_m",
-        "per-vertex roughness, uniform in [-r, r] (m)",
-    ),
-    (
-        "ground.margin_m",
-        "how far the heightfield reaches beyond the region (m); it tapers to the plane z = 0, which goes on beyond",
-    ),
-    (
-        "buildings",
-        "buildings: walls with windows and doors, floor slabs and a roof",
-    ),
+    ("region_size_m", "side of the square region of interest around the origin (m); everything is placed inside"),
+    ("start_clear_radius_m", "radius of the empty disc around the robot's start at (0, 0) (m)"),
+    ("walkable_gap_m", "least free gap between any two objects, so a robot dog can walk between them (m)"),
+    ("ground", "the ground: smooth undulations plus a few cm of roughness, a triangulated heightfield"),
+    ("ground.cell_size_m", "heightfield cell size (m); rays and ground_height_m use the same triangles"),
+    ("ground.undulation_amplitude_m", "peak height of the gentle slopes (m), a sum of three long waves"),
+    ("ground.undulation_wavelength_m", "typical wavelength of the slopes (m)"),
+    ("ground.roughness_m", "per-vertex roughness, uniform in [-r, r] (m)"),
+    ("ground.margin_m", "how far the heightfield reaches beyond the region (m); it tapers to the plane z = 0, which goes on beyond"),
+    ("buildings", "buildings: walls with windows and doors, floor slabs and a roof"),
     ("buildings.count", "how many buildings [min, max]"),
     ("buildings.length_m", "long side [min, max] (m)"),
     ("buildings.width_m", "short side [min, max] (m)"),
     ("buildings.height_m", "height [min, max] (m)"),
-    (
-        "buildings.storey_height_m",
-        "floor-to-floor height (m); one row of windows per storey",
-    ),
+    ("buildings.storey_height_m", "floor-to-floor height (m); one row of windows per storey"),
     ("buildings.wall_thickness_m", "wall thickness (m)"),
-    (
-        "buildings.window_spacing_m",
-        "centre distance of windows along a wall (m)",
-    ),
-    (
-        "buildings.glazed_fraction",
-        "fraction of windows with glass in them",
-    ),
-    (
-        "scaffolds",
-        "scaffolds: standards, ledgers, transoms, decks, braces, toe boards, covers",
-    ),
-    (
-        "scaffolds.count",
-        "how many scaffold structures [min, max] (fewer if they do not fit)",
-    ),
-    (
-        "scaffolds.length_m",
-        "length of one straight run [min, max] (m); towers are two bays",
-    ),
-    (
-        "scaffolds.height_m",
-        "height of the top guardrail above the base [min, max] (m)",
-    ),
-    (
-        "scaffolds.bay_length_m",
-        "distance between standards along a run [min, max] (m)",
-    ),
-    (
-        "scaffolds.lift_height_m",
-        "vertical distance between decked lifts [min, max] (m)",
-    ),
+    ("buildings.window_spacing_m", "centre distance of windows along a wall (m)"),
+    ("buildings.glazed_fraction", "fraction of windows with glass in them"),
+    ("scaffolds", "scaffolds: standards, ledgers, transoms, decks, braces, toe boards, covers"),
+    ("scaffolds.count", "how many scaffold structures [min, max] (fewer if they do not fit)"),
+    ("scaffolds.length_m", "length of one straight run [min, max] (m); towers are two bays"),
+    ("scaffolds.height_m", "height of the top guardrail above the base [min, max] (m)"),
+    ("scaffolds.bay_length_m", "distance between standards along a run [min, max] (m)"),
+    ("scaffolds.lift_height_m", "vertical distance between decked lifts [min, max] (m)"),
     ("scaffolds.bays_deep", "bays across a run [min, max]"),
-    (
-        "scaffolds.bay_depth_m",
-        "depth of one bay across the run [min, max] (m)",
-    ),
-    (
-        "scaffolds.wall_gap_m",
-        "gap between a building face and the inner standards (m)",
-    ),
-    (
-        "scaffolds.min_spacing_m",
-        "least gap between two scaffold structures (m)",
-    ),
-    (
-        "scaffolds.brace_every_bays",
-        "a braced bay every this many bays on the outer face (end bays always)",
-    ),
-    (
-        "scaffolds.tube_diameter_m",
-        "outer diameter of all tubes (m); 48.3 mm steel",
-    ),
-    (
-        "scaffolds.deck_board_width_m",
-        "widest deck board (m); a bay's depth is split into equal boards",
-    ),
+    ("scaffolds.bay_depth_m", "depth of one bay across the run [min, max] (m)"),
+    ("scaffolds.wall_gap_m", "gap between a building face and the inner standards (m)"),
+    ("scaffolds.min_spacing_m", "least gap between two scaffold structures (m)"),
+    ("scaffolds.brace_every_bays", "a braced bay every this many bays on the outer face (end bays always)"),
+    ("scaffolds.tube_diameter_m", "outer diameter of all tubes (m); 48.3 mm steel"),
+    ("scaffolds.deck_board_width_m", "widest deck board (m); a bay's depth is split into equal boards"),
     ("scaffolds.deck_thickness_m", "deck board thickness (m)"),
     ("scaffolds.toe_board_height_m", "toe board height (m)"),
-    (
-        "scaffolds.covered_bays_fraction",
-        "fraction of bays under netting or sheeting on a covered scaffold [min, max]",
-    ),
-    (
-        "scaffolds.kind_weights",
-        "how often each layout is drawn (relative)",
-    ),
-    (
-        "scaffolds.kind_weights.straight",
-        "one straight run, along a building face or free-standing",
-    ),
-    (
-        "scaffolds.kind_weights.l_shape",
-        "two runs at a right angle, free-standing",
-    ),
-    (
-        "scaffolds.kind_weights.corner_wrap",
-        "two runs wrapped round a building corner",
-    ),
-    (
-        "scaffolds.kind_weights.tower",
-        "a free-standing tower of two by two bays, braced on all faces",
-    ),
-    (
-        "scaffolds.state_weights",
-        "how often each state is drawn (relative)",
-    ),
-    (
-        "scaffolds.state_weights.complete",
-        "every lift decked, braced and guarded",
-    ),
-    (
-        "scaffolds.state_weights.partly_erected",
-        "the lifts step down towards the erection front; the top lift is bare",
-    ),
-    (
-        "scaffolds.state_weights.partly_dismantled",
-        "top lifts gone at one end; decks, braces and rails missing here and there",
-    ),
-    (
-        "scaffolds.cover_weights",
-        "how often each cover is drawn (relative)",
-    ),
+    ("scaffolds.covered_bays_fraction", "fraction of bays under netting or sheeting on a covered scaffold [min, max]"),
+    ("scaffolds.kind_weights", "how often each layout is drawn (relative)"),
+    ("scaffolds.kind_weights.straight", "one straight run, along a building face or free-standing"),
+    ("scaffolds.kind_weights.l_shape", "two runs at a right angle, free-standing"),
+    ("scaffolds.kind_weights.corner_wrap", "two runs wrapped round a building corner"),
+    ("scaffolds.kind_weights.tower", "a free-standing tower of two by two bays, braced on all faces"),
+    ("scaffolds.state_weights", "how often each state is drawn (relative)"),
+    ("scaffolds.state_weights.complete", "every lift decked, braced and guarded"),
+    ("scaffolds.state_weights.partly_erected", "the lifts step down towards the erection front; the top lift is bare"),
+    ("scaffolds.state_weights.partly_dismantled", "top lifts gone at one end; decks, braces and rails missing here and there"),
+    ("scaffolds.cover_weights", "how often each cover is drawn (relative)"),
     ("scaffolds.cover_weights.none", "bare steel"),
-    (
-        "scaffolds.cover_weights.netting",
-        "debris netting on the outer face (most beams pass)",
-    ),
-    (
-        "scaffolds.cover_weights.sheeting",
-        "sheeting on the outer face (few beams pass)",
-    ),
-    (
-        "clutter",
-        "clutter: things a detector could confuse with a scaffold",
-    ),
-    (
-        "clutter.count",
-        "how many clutter objects [min, max] (fewer if they do not fit)",
-    ),
+    ("scaffolds.cover_weights.netting", "debris netting on the outer face (most beams pass)"),
+    ("scaffolds.cover_weights.sheeting", "sheeting on the outer face (few beams pass)"),
+    ("clutter", "clutter: things a detector could confuse with a scaffold"),
+    ("clutter.count", "how many clutter objects [min, max] (fewer if they do not fit)"),
     ("clutter.weights", "how often each kind is drawn (relative)"),
-    (
-        "clutter.weights.container",
-        "shipping and site containers, sometimes stacked",
-    ),
-    (
-        "clutter.weights.material_stack",
-        "stacked timber, boards and bundles of scaffold tubes",
-    ),
-    (
-        "clutter.weights.pipe_rack",
-        "cantilever racks holding pipes and tubes",
-    ),
+    ("clutter.weights.container", "shipping and site containers, sometimes stacked"),
+    ("clutter.weights.material_stack", "stacked timber, boards and bundles of scaffold tubes"),
+    ("clutter.weights.pipe_rack", "cantilever racks holding pipes and tubes"),
     ("clutter.weights.fence", "mesh fence panels on feet"),
     ("clutter.weights.hoarding", "solid timber hoarding on posts"),
     ("clutter.weights.vehicle", "vans and trucks"),

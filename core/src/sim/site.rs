@@ -214,5 +214,4 @@ impl Site {
 }
 
 #[cfg(test)]
-#[path = "site_tests.rs"]
 mod tests;

@@ -4,6 +4,7 @@
 //! primitives of `shapes` (through the flattened BVH of `bvh`) and the heightfield of `ground`.
 //! It knows nothing of scaffolds or sites: a test can build a world from a handful of boxes.
 //! The ground is object [`GROUND_OBJECT_ID`] with `Material::Ground`.
+//! A ray meets the ground first: it is cheap, and its hit bounds the tree walk.
 
 use nalgebra::{Point3, Vector3};
 

@@ -75,7 +75,7 @@ fn seeds_0_to_50_keep_every_promised_range_and_gap() {
             t.scaffolds.len()
         );
         assert!(
-            (8..=30).contains(&t.clutter.len()),
+            (10..=30).contains(&t.clutter.len()),
             "seed {seed}: {} clutter",
             t.clutter.len()
         );
@@ -353,4 +353,11 @@ fn render_top_views() {
     let eye = Point3::new(-2.0, -4.0, demo.world.ground_height_m(-2.0, -4.0) + 0.6);
     crate::sim::render::render_panorama_png(demo, &eye, &dir.join("demo_panorama_close.png"), 8.0)
         .unwrap();
+}
+
+#[test]
+fn a_world_can_be_shared_between_threads() {
+    fn shareable<T: Send + Sync>() {}
+    shareable::<World>();
+    shareable::<Site>();
 }
