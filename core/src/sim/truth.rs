@@ -8,6 +8,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::ObjectClass;
+pub use crate::types::Footprint;
+use crate::types::wrap_angle;
 
 /// Bump when the meaning of a key changes.
 pub const TRUTH_FORMAT_VERSION: u32 = 1;
@@ -76,13 +78,6 @@ fn micro(x: f64) -> f64 {
     (x * 1e6).round() / 1e6
 }
 
-/// An angle in (-pi, pi].
-pub fn wrap_angle(a: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    let w = a.rem_euclid(TAU);
-    if w > PI { w - TAU } else { w }
-}
-
 /// The square region of interest, map frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Region {
@@ -100,50 +95,6 @@ pub struct StartTruth {
     pub yaw_rad: f64,
     /// Radius of the empty disc around the start.
     pub clear_radius_m: f64,
-}
-
-/// An oriented rectangle on the ground: `length_m` along `yaw_rad`, `depth_m` across.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Footprint {
-    pub center_x_m: f64,
-    pub center_y_m: f64,
-    pub length_m: f64,
-    pub depth_m: f64,
-    pub yaw_rad: f64,
-}
-
-impl Footprint {
-    /// The four corners, counter-clockwise.
-    pub fn corners(&self) -> [(f64, f64); 4] {
-        let (c, s) = (self.yaw_rad.cos(), self.yaw_rad.sin());
-        let (hl, hd) = (self.length_m * 0.5, self.depth_m * 0.5);
-        [(-hl, -hd), (hl, -hd), (hl, hd), (-hl, hd)].map(|(u, v)| {
-            (
-                self.center_x_m + c * u - s * v,
-                self.center_y_m + s * u + c * v,
-            )
-        })
-    }
-
-    fn round(&mut self) {
-        for v in [
-            &mut self.center_x_m,
-            &mut self.center_y_m,
-            &mut self.length_m,
-            &mut self.depth_m,
-        ] {
-            *v = micro(*v);
-        }
-        self.yaw_rad = micro(wrap_angle(self.yaw_rad));
-    }
-
-    /// Whether (x, y) lies inside (or within `margin_m` of) the rectangle.
-    pub fn contains(&self, x: f64, y: f64, margin_m: f64) -> bool {
-        let (c, s) = (self.yaw_rad.cos(), self.yaw_rad.sin());
-        let (dx, dy) = (x - self.center_x_m, y - self.center_y_m);
-        let (u, v) = (c * dx + s * dy, -s * dx + c * dy);
-        u.abs() <= self.length_m * 0.5 + margin_m && v.abs() <= self.depth_m * 0.5 + margin_m
-    }
 }
 
 /// How a scaffold structure is laid out.

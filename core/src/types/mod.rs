@@ -2,9 +2,10 @@
 //!
 //! Owns time ([`Time`]), poses ([`Pose2`], [`Pose3`], stamped forms), point clouds as struct of
 //! arrays ([`PointCloud`]), [`Twist`], [`Imu`], [`Odometry`], [`LaserScan`], [`OccupancyGrid`],
-//! images, and the [`RobotCommand`]s a mission gives a robot. Knows nothing of files or wire formats (that is `io`).
+//! oriented ground rectangles ([`Footprint`]), images, and the [`RobotCommand`]s a mission gives a robot. Knows nothing of files or wire formats (that is `io`).
 
 mod command;
+mod footprint;
 mod grid;
 mod image;
 mod laser;
@@ -13,6 +14,7 @@ mod pose;
 mod time;
 
 pub use command::RobotCommand;
+pub use footprint::{Footprint, wrap_angle};
 pub use grid::{GridCell, OccupancyGrid};
 pub use image::{CompressedImage, Image};
 pub use laser::LaserScan;
