@@ -8,6 +8,7 @@ use nalgebra::{Point3, Vector3};
 use rand::Rng;
 use rand_pcg::Pcg32;
 
+use super::fan::{Fan, FanScratch};
 use super::{RayCaster, RayHit};
 
 /// Most porous layers one beam may cross (netting on both faces of a scaffold, a hedge behind
@@ -158,14 +159,41 @@ pub fn cast_through<W: RayCaster + ?Sized, R: Rng + ?Sized>(
     max_range_m: f64,
     rng: &mut R,
 ) -> Option<RayHit> {
-    let mut travelled_m = 0.0;
-    for _ in 0..=MAX_PASS_THROUGH_LAYERS {
+    pass_through(max_range_m, rng, |travelled_m, range_m| {
         let start = if travelled_m == 0.0 {
             *origin
         } else {
             origin + dir * travelled_m
         };
-        let hit = world.cast_ray(&start, dir, max_range_m - travelled_m)?;
+        world.cast_ray(&start, dir, range_m)
+    })
+}
+
+/// [`cast_through`] for beam `beam` of a fan prepared with [`RayCaster::prepare_fan`].
+#[inline]
+pub fn cast_through_fan<W: RayCaster + ?Sized, R: Rng + ?Sized>(
+    world: &W,
+    fan: &Fan<'_>,
+    scratch: &FanScratch,
+    beam: usize,
+    rng: &mut R,
+) -> Option<RayHit> {
+    pass_through(fan.max_range_m, rng, |travelled_m, range_m| {
+        world.cast_fan_beam(fan, scratch, beam, travelled_m, range_m)
+    })
+}
+
+/// The pass-through loop over `cast(travelled_m, range_m)`, a cast from `travelled_m` along the
+/// beam within `range_m` of there.
+#[inline]
+fn pass_through<R, C>(max_range_m: f64, rng: &mut R, mut cast: C) -> Option<RayHit>
+where
+    R: Rng + ?Sized,
+    C: FnMut(f64, f64) -> Option<RayHit>,
+{
+    let mut travelled_m = 0.0;
+    for _ in 0..=MAX_PASS_THROUGH_LAYERS {
+        let hit = cast(travelled_m, max_range_m - travelled_m)?;
         let p = hit.material.pass_through();
         if p > 0.0 && uniform_f32(rng) < p {
             travelled_m += hit.distance_m + PASS_THROUGH_STEP_M;

@@ -14,7 +14,8 @@
 //! into leaf order; their exact tests stay in f64 (`shapes`). The heightfield is not in the tree
 //! (`ground` marches it on its own).
 //!
-//! Owns the build and the two queries: first hit along a ray, and candidates overlapping a box.
+//! Owns the build and the three queries: first hit along a ray, primitives whose bounds meet a
+//! plane (a LiDAR column, see `fan`), and candidates overlapping a box.
 
 use nalgebra::{Point3, Vector3};
 
@@ -286,6 +287,81 @@ impl Bvh {
             }
         }
         best.map(|p| (best_t, p))
+    }
+
+    /// Calls `visit(i)` for every tree primitive whose leaf bounds meet the plane through
+    /// `origin` with unit `normal`, on the side where `(p - origin) . front >= 0`, within
+    /// `range_m` of `origin` (a superset: bounds are padded and tests rounded outward). The four
+    /// lanes of a node are tested together, written lane-wise so that it compiles to packed SIMD.
+    pub fn visit_plane<F>(
+        &self,
+        origin: &Point3<f64>,
+        normal: &Vector3<f64>,
+        front: &Vector3<f64>,
+        range_m: f64,
+        mut visit: F,
+    ) where
+        F: FnMut(u32),
+    {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let o = [origin.x as f32, origin.y as f32, origin.z as f32];
+        let n = [normal.x as f32, normal.y as f32, normal.z as f32];
+        let f = [front.x as f32, front.y as f32, front.z as f32];
+        let range_sq = (range_m as f32 + 1e-3) * (range_m as f32 + 1e-3);
+        let mut stack = [0u32; STACK];
+        let mut heap: Vec<u32> = Vec::new();
+        let mut top = 1usize;
+        loop {
+            let index = if top > 0 {
+                top -= 1;
+                stack[top]
+            } else if let Some(index) = heap.pop() {
+                index
+            } else {
+                break;
+            };
+            let node = &self.nodes[index as usize];
+            let (mut along_n, mut spread_n, mut along_f, mut spread_f, mut gap_sq) = (
+                [0.0f32; 4],
+                [0.0f32; 4],
+                [0.0f32; 4],
+                [0.0f32; 4],
+                [0.0f32; 4],
+            );
+            for axis in 0..3 {
+                let (lo, hi) = (&node.lo[axis], &node.hi[axis]);
+                for lane in 0..4 {
+                    let c = 0.5 * (lo[lane] + hi[lane]) - o[axis];
+                    let e = 0.5 * (hi[lane] - lo[lane]);
+                    along_n[lane] += n[axis] * c;
+                    spread_n[lane] += n[axis].abs() * e;
+                    along_f[lane] += f[axis] * c;
+                    spread_f[lane] += f[axis].abs() * e;
+                    let gap = max(c.abs() - e, 0.0);
+                    gap_sq[lane] += gap * gap;
+                }
+            }
+            for lane in 0..4 {
+                let meets = along_n[lane].abs() <= spread_n[lane] + 1e-3
+                    && along_f[lane] + spread_f[lane] >= -1e-3
+                    && gap_sq[lane] <= range_sq
+                    && node.lo[0][lane] != FAR;
+                if !meets {
+                    continue;
+                }
+                let (child, count) = (node.meta[lane] >> 4, node.meta[lane] & 15);
+                if count > 0 {
+                    (child..child + count).for_each(&mut visit);
+                } else if top < STACK {
+                    stack[top] = child;
+                    top += 1;
+                } else {
+                    heap.push(child);
+                }
+            }
+        }
     }
 
     /// Calls `visit(i)` for every tree primitive whose leaf bounds overlap `query`; stops early

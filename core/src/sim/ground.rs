@@ -37,6 +37,8 @@ pub struct Ground {
     min_z: f64,
     max_z: f64,
     outside_z: f64,
+    /// Steepest slope of any triangle (rise over run): the ground's Lipschitz constant.
+    max_slope: f64,
 }
 
 impl Ground {
@@ -56,6 +58,7 @@ impl Ground {
             min_z: z_m,
             max_z: z_m,
             outside_z: z_m,
+            max_slope: 0.0,
         }
     }
 
@@ -168,7 +171,18 @@ impl Ground {
             min_z = min_z.min(h as f64);
             max_z = max_z.max(h as f64);
         }
+        let mut max_slope_sq = 0.0f64;
+        for j in 0..ny - 1 {
+            for i in 0..nx - 1 {
+                let h = |i: usize, j: usize| heights[j * nx + i] as f64;
+                let (h00, h10, h01, h11) = (h(i, j), h(i + 1, j), h(i, j + 1), h(i + 1, j + 1));
+                for (gx, gy) in [(h10 - h00, h01 - h00), (h11 - h01, h11 - h10)] {
+                    max_slope_sq = max_slope_sq.max(gx * gx + gy * gy);
+                }
+            }
+        }
         Ground {
+            max_slope: max_slope_sq.sqrt() / cell_m,
             x0,
             y0,
             cell_m,
@@ -183,6 +197,12 @@ impl Ground {
             max_z,
             outside_z,
         }
+    }
+
+    /// The steepest rise over run of the surface anywhere (0 for flat ground): heights at two
+    /// points differ by at most this times their horizontal distance.
+    pub fn max_slope(&self) -> f64 {
+        self.max_slope
     }
 
     /// Lowest and highest ground anywhere.

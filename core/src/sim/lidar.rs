@@ -18,10 +18,12 @@
 //!
 //! Rolling shutter: each column is cast from the sensor pose at its own time, and its points are
 //! expressed in the sensor frame at that time, so motion distorts the cloud as on the real
-//! sensor; the truth keeps every column's pose, which is what deskewing needs.
+//! sensor; the truth keeps every column's pose, which is what deskewing needs. The 128 beams of
+//! a column share that pose, origin and plane, so they are cast together as one
+//! [`super::fan::Fan`] (the world does the work common to the column once).
 //!
 //! Return model (per beam, after porous materials have let it through, see
-//! [`super::beam::cast_through`]):
+//! [`super::beam::cast_through_fan`]):
 //! - detection: a surface of reflectivity `rho` returns up to `max_range_m * sqrt(rho / 0.8)`
 //!   (120 m at 80 %, 42 m at 10 %; the datasheet says 45 m), and nothing closer than 0.3 m;
 //! - range: Gaussian, `sigma = 12 mm + 0.2 mm per metre`, quantised to 1 mm;
@@ -41,7 +43,8 @@ use nalgebra::{Point3, Vector3};
 use rand::Rng;
 
 use super::RayCaster;
-use super::beam::{Ziggurat, cast_through, irwin_hall_normal, stream_rng};
+use super::beam::{Ziggurat, cast_through_fan, irwin_hall_normal, stream_rng};
+use super::fan::{Fan, FanScratch};
 use crate::types::{PointCloud, Pose3, Time};
 
 /// Frame of the sensor's own output.
@@ -366,6 +369,7 @@ impl Os1Lidar {
         let sweep_index = self.begin_sweep();
         self.prepare(sweep, start, sweep_index);
         let cols = self.config.columns;
+        let mut scratch = FanScratch::default();
         for column in 0..cols {
             let world_from_sensor = world_from_sensor_at(self.column_time_s(column));
             let out = ColumnOut {
@@ -378,7 +382,14 @@ impl Os1Lidar {
                 ambient: &mut sweep.ambient,
                 object_id: &mut sweep.truth.object_id,
             };
-            self.fire_column(world, sweep_index, column, &world_from_sensor, out);
+            self.fire_column(
+                world,
+                sweep_index,
+                column,
+                &world_from_sensor,
+                out,
+                &mut scratch,
+            );
             sweep
                 .truth
                 .world_from_sensor_at_column
@@ -413,6 +424,7 @@ impl Os1Lidar {
             object_id: vec![0; n],
             world_from_sensor_at_column: Vec::with_capacity(columns.len()),
         };
+        let mut scratch = FanScratch::default();
         for (local, column) in columns.enumerate() {
             let world_from_sensor = world_from_sensor_at(self.column_time_s(column));
             let out = ColumnOut {
@@ -425,7 +437,14 @@ impl Os1Lidar {
                 ambient: &mut block.ambient,
                 object_id: &mut block.object_id,
             };
-            self.fire_column(world, sweep_index, column, &world_from_sensor, out);
+            self.fire_column(
+                world,
+                sweep_index,
+                column,
+                &world_from_sensor,
+                out,
+                &mut scratch,
+            );
             block.world_from_sensor_at_column.push(world_from_sensor);
         }
         block
@@ -504,6 +523,7 @@ impl Os1Lidar {
         column: usize,
         world_from_sensor: &Pose3,
         out: ColumnOut<'_>,
+        scratch: &mut FanScratch,
     ) {
         let cfg = &self.config;
         let mut rng = stream_rng(self.seed, sweep_index, column as u64);
@@ -520,15 +540,22 @@ impl Os1Lidar {
         let inv_half_sq = 1.0 / (cfg.signal_half_range_m * cfg.signal_half_range_m);
         let max_range_sq_per_rho = cfg.max_range_m * cfg.max_range_m / REFERENCE_REFLECTIVITY;
         let zig = Ziggurat::standard();
+        let fan = Fan {
+            origin: origin_in_world,
+            horizontal: horizontal_in_world,
+            up: up_in_world,
+            beams: &self.ring_cos_sin,
+            max_range_m: max_beam_m,
+        };
+        world.prepare_fan(&fan, scratch);
         for (ring, &(cp, sp)) in self.ring_cos_sin.iter().enumerate() {
             let i = out.base + ring * out.stride;
-            let dir_in_world = horizontal_in_world * cp + up_in_world * sp;
+            let dir_in_world = scratch.dir(ring);
             out.ambient[i] = AMBIENT_BASE + (rng.next_u32() >> 27) as u16;
-            let hit = cast_through(world, &origin_in_world, &dir_in_world, max_beam_m, &mut rng)
-                .filter(|hit| {
-                    let rho = f64::from(hit.material.reflectivity());
-                    hit.distance_m * hit.distance_m <= max_range_sq_per_rho * rho
-                });
+            let hit = cast_through_fan(world, &fan, scratch, ring, &mut rng).filter(|hit| {
+                let rho = f64::from(hit.material.reflectivity());
+                hit.distance_m * hit.distance_m <= max_range_sq_per_rho * rho
+            });
             let measured = hit.and_then(|hit| {
                 let d = hit.distance_m;
                 let sigma_m = cfg.range_noise_sigma_m + cfg.range_noise_per_m * d;

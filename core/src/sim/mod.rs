@@ -20,6 +20,7 @@ mod bvh;
 pub mod clutter;
 pub mod config;
 pub mod demo;
+pub mod fan;
 pub mod ground;
 pub mod layout;
 pub mod render;
@@ -152,6 +153,32 @@ pub trait RayCaster {
         dir: &Vector3<f64>,
         max_range_m: f64,
     ) -> Option<RayHit>;
+
+    /// Gets ready to cast the beams of `fan` (one LiDAR column). The default only works out
+    /// the beam directions; a caster that can share work between the beams does it here.
+    fn prepare_fan(&self, fan: &fan::Fan<'_>, scratch: &mut fan::FanScratch) {
+        scratch.set_directions(fan);
+    }
+
+    /// The first hit of beam `beam` of a fan prepared by [`RayCaster::prepare_fan`], along it
+    /// from `start_m` past the origin, within `range_m` of there (distances from there): the
+    /// answer of [`RayCaster::cast_ray`] from that point.
+    fn cast_fan_beam(
+        &self,
+        fan: &fan::Fan<'_>,
+        scratch: &fan::FanScratch,
+        beam: usize,
+        start_m: f64,
+        range_m: f64,
+    ) -> Option<RayHit> {
+        let dir = scratch.dir(beam);
+        let start = if start_m == 0.0 {
+            fan.origin
+        } else {
+            fan.origin + dir * start_m
+        };
+        self.cast_ray(&start, &dir, range_m)
+    }
 }
 
 /// The ground's height.

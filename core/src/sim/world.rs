@@ -9,6 +9,7 @@
 use nalgebra::{Point3, Vector3};
 
 use super::bvh::Bvh;
+use super::fan::{Fan, FanScratch};
 use super::ground::Ground;
 use super::shapes::{Aabb, Primitive};
 use super::{Collider, Material, RayCaster, RayHit, Terrain};
@@ -21,6 +22,8 @@ pub const GROUND_OBJECT_ID: u32 = 0;
 #[derive(Clone, PartialEq)]
 pub struct World {
     primitives: Vec<Primitive>,
+    /// Bounds of each primitive, in the same order.
+    primitive_bounds: Vec<Aabb>,
     bvh: Bvh,
     ground: Ground,
     bounds: Aabb,
@@ -47,9 +50,11 @@ impl World {
             .iter()
             .filter_map(|&i| slots[i as usize].take())
             .collect();
+        let primitive_bounds: Vec<Aabb> = primitives.iter().map(|p| p.shape.aabb()).collect();
         let bounds = bounds.iter().fold(Aabb::EMPTY, |acc, b| acc.union(b));
         World {
             primitives,
+            primitive_bounds,
             bvh,
             ground,
             bounds,
@@ -59,6 +64,15 @@ impl World {
     /// The primitives, in the tree's order (not the order given to `new`).
     pub fn primitives(&self) -> &[Primitive] {
         &self.primitives
+    }
+
+    /// Bounds of each primitive, in the tree's order.
+    pub fn primitive_bounds(&self) -> &[Aabb] {
+        &self.primitive_bounds
+    }
+
+    pub(super) fn bvh(&self) -> &Bvh {
+        &self.bvh
     }
 
     pub fn ground(&self) -> &Ground {
@@ -106,6 +120,23 @@ impl RayCaster for World {
             object_id: GROUND_OBJECT_ID,
             material: Material::Ground,
         })
+    }
+
+    fn prepare_fan(&self, fan: &Fan<'_>, scratch: &mut FanScratch) {
+        scratch.set_directions(fan);
+        self.prepare_fan_ground(fan, scratch);
+        self.prepare_fan_objects(fan, scratch);
+    }
+
+    fn cast_fan_beam(
+        &self,
+        fan: &Fan<'_>,
+        scratch: &FanScratch,
+        beam: usize,
+        start_m: f64,
+        range_m: f64,
+    ) -> Option<RayHit> {
+        self.fan_beam(fan, scratch, beam, start_m, range_m)
     }
 }
 

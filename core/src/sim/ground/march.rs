@@ -10,6 +10,9 @@ use nalgebra::{Point3, Vector3};
 
 use super::{Ground, TILE};
 
+/// Cells [`Ground::ray_hit_soon`] looks at.
+pub const SOON_CELLS: usize = 3;
+
 impl Ground {
     /// The first point where the ray meets the ground before `t_max`: distance and normal.
     pub fn ray_hit(
@@ -18,10 +21,23 @@ impl Ground {
         d: &Vector3<f64>,
         t_max: f64,
     ) -> Option<(f64, Vector3<f64>)> {
+        self.ray_hit_between(o, d, 0.0, t_max)
+    }
+
+    /// [`Ground::ray_hit`] for the part of the ray from `t_min` on, for a caller that knows the
+    /// ray cannot meet the ground before `t_min` (distances still count from `o`). A ray that is
+    /// under the ground at `t_min` hits there.
+    pub fn ray_hit_between(
+        &self,
+        o: &Point3<f64>,
+        d: &Vector3<f64>,
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<(f64, Vector3<f64>)> {
         let ray = Walk::new(o, d);
         // Only where the ray is inside the band of heights can it meet the ground.
         let eps = 1e-6;
-        let (mut t0, mut t1) = (0.0f64, t_max);
+        let (mut t0, mut t1) = (t_min.max(0.0), t_max);
         if ray.inv_dz == 0.0 {
             if o.z > self.max_z + eps || o.z < self.min_z - eps {
                 return None;
@@ -65,6 +81,56 @@ impl Ground {
             return Some(hit);
         }
         self.plane_hit(o, d, g1, t1)
+    }
+
+    /// A quick look at the few cells after `t_min` (at most [`SOON_CELLS`]), for a ray that is
+    /// above the ground up to `t_min` and likely to meet it right after (the next beam of a
+    /// LiDAR column): `Ok` with the hit, or `Err(t)` when there is none before `t`, from where
+    /// [`Ground::ray_hit_between`] goes on.
+    pub fn ray_hit_soon(
+        &self,
+        o: &Point3<f64>,
+        d: &Vector3<f64>,
+        t_min: f64,
+        t_max: f64,
+    ) -> Result<(f64, Vector3<f64>), f64> {
+        let t_min = t_min.max(0.0);
+        if self.nx == 0 || t_min >= t_max {
+            return Err(t_min);
+        }
+        let (x, y) = (o.x + d.x * t_min, o.y + d.y * t_min);
+        let (gx1, gy1) = (
+            self.x0 + (self.nx - 1) as f64 * self.cell_m,
+            self.y0 + (self.ny - 1) as f64 * self.cell_m,
+        );
+        // Well inside the grid only, so that the walk's cells are the ray's cells.
+        let inside = |v: f64, lo: f64, hi: f64| v > lo + 1e-6 && v < hi - 1e-6;
+        if !inside(x, self.x0, gx1) || !inside(y, self.y0, gy1) {
+            return Err(t_min);
+        }
+        let ray = Walk::new(o, d);
+        let cell_grid = Grid2 {
+            x0: self.x0,
+            y0: self.y0,
+            size: self.cell_m,
+            inv_size: self.inv_cell,
+            nx: self.nx - 1,
+            ny: self.ny - 1,
+        };
+        let down = d.z < 0.0;
+        let mut cells = Dda::new(&cell_grid, &ray, t_min, t_max);
+        let mut t_done = t_min;
+        for _ in 0..SOON_CELLS {
+            let Some((i, j, c0, c1)) = cells.next() else {
+                return Err(t_done);
+            };
+            let z_low = o.z + d.z * if down { c1 } else { c0 };
+            if let Some(hit) = self.cell_hit(i, j, o, d, &ray, c0, c1, z_low) {
+                return Ok(hit);
+            }
+            t_done = c1;
+        }
+        Err(t_done)
     }
 
     fn plane_hit(

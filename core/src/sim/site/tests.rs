@@ -280,46 +280,83 @@ fn os1_128_directions() -> Vec<Vector3<f64>> {
         .collect()
 }
 
-/// An OS1-128 sweep (128 x 1024 beams, 0.3-120 m) from 0.6 m above the start, on one thread.
-/// Prints rays per second of this thread's CPU time over repeated sweeps (at least half a
-/// second, as the kernel's CPU clock ticks in milliseconds) and of wall time; run with
-/// `--release` for the numbers that matter. Nothing is asserted on time.
+/// An OS1-128 sweep (128 x 1024 beams, 0.3-120 m) from 0.6 m above the start, on one thread,
+/// cast one ray at a time and column by column (as the sensor model casts). Prints rays per
+/// second of this thread's CPU time over repeated sweeps (at least half a second, as the
+/// kernel's CPU clock ticks in milliseconds) and of wall time; run with `--release` for the
+/// numbers that matter. Nothing is asserted on time.
 #[test]
 fn ray_casting_speed_of_an_os1_128_sweep() {
     let dirs = os1_128_directions();
+    let beams: Vec<(f64, f64)> = (0..128)
+        .map(|row| {
+            let el = (-22.5 + 45.0 * row as f64 / 127.0_f64).to_radians();
+            (el.cos(), el.sin())
+        })
+        .collect();
     let min_secs = if cfg!(debug_assertions) { 0.0 } else { 0.5 };
     for (name, site) in [
         ("demo", Site::demo()),
         ("seed 0", Site::generate(0, &SiteConfig::default())),
     ] {
         let origin = Point3::new(0.0, 0.0, site.world.ground_height_m(0.0, 0.0) + 0.6);
-        let wall = Instant::now();
-        let cpu0 = thread_cpu_secs(&wall);
-        let (mut sweeps, mut hits) = (0usize, 0usize);
-        while sweeps == 0 || thread_cpu_secs(&wall) - cpu0 < min_secs {
-            hits = dirs
-                .iter()
-                .filter(|d| {
-                    site.world
-                        .cast_ray(&origin, d, 120.0)
-                        .is_some_and(|h| h.distance_m >= 0.3)
-                })
-                .count();
-            sweeps += 1;
+        for by_column in [false, true] {
+            let wall = Instant::now();
+            let cpu0 = thread_cpu_secs(&wall);
+            let (mut sweeps, mut hits) = (0usize, 0usize);
+            let mut scratch = crate::sim::fan::FanScratch::default();
+            while sweeps == 0 || thread_cpu_secs(&wall) - cpu0 < min_secs {
+                hits = 0;
+                if by_column {
+                    for col in 0..1024 {
+                        let az = col as f64 * std::f64::consts::TAU / 1024.0;
+                        let fan = crate::sim::fan::Fan {
+                            origin,
+                            horizontal: Vector3::new(az.cos(), az.sin(), 0.0),
+                            up: Vector3::z(),
+                            beams: &beams,
+                            max_range_m: 120.0,
+                        };
+                        site.world.prepare_fan(&fan, &mut scratch);
+                        hits += (0..beams.len())
+                            .filter(|&b| {
+                                site.world
+                                    .cast_fan_beam(&fan, &scratch, b, 0.0, 120.0)
+                                    .is_some_and(|h| h.distance_m >= 0.3)
+                            })
+                            .count();
+                    }
+                } else {
+                    hits = dirs
+                        .iter()
+                        .filter(|d| {
+                            site.world
+                                .cast_ray(&origin, d, 120.0)
+                                .is_some_and(|h| h.distance_m >= 0.3)
+                        })
+                        .count();
+                }
+                sweeps += 1;
+            }
+            let rays = (dirs.len() * sweeps) as f64;
+            let (cpu_rate, wall_rate) = (
+                rays / (thread_cpu_secs(&wall) - cpu0),
+                rays / wall.elapsed().as_secs_f64(),
+            );
+            println!(
+                "{name}, {}: {} primitives; {:.2} M rays/s per CPU-second ({:.1}x real time for a 10 Hz OS1-128), {:.2} M rays/s wall; {:.0} % of beams return",
+                if by_column {
+                    "column by column"
+                } else {
+                    "ray by ray"
+                },
+                site.world.primitives().len(),
+                cpu_rate / 1e6,
+                cpu_rate / 1_310_720.0,
+                wall_rate / 1e6,
+                100.0 * hits as f64 / dirs.len() as f64
+            );
         }
-        let rays = (dirs.len() * sweeps) as f64;
-        let (cpu_rate, wall_rate) = (
-            rays / (thread_cpu_secs(&wall) - cpu0),
-            rays / wall.elapsed().as_secs_f64(),
-        );
-        println!(
-            "{name}: {} primitives; {:.2} M rays/s per CPU-second ({:.1}x real time for a 10 Hz OS1-128), {:.2} M rays/s wall; {:.0} % of beams return",
-            site.world.primitives().len(),
-            cpu_rate / 1e6,
-            cpu_rate / 1_310_720.0,
-            wall_rate / 1e6,
-            100.0 * hits as f64 / dirs.len() as f64
-        );
     }
 }
 
