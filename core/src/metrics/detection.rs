@@ -4,7 +4,9 @@
 //! detections from the highest score down (equal scores: the earlier in the input first); each
 //! takes the still unmatched truth it overlaps most (equal IoU: the earlier truth), if that IoU
 //! is at least the threshold, and is a true positive; otherwise it is a false positive. Truths
-//! left unmatched are false negatives. See docs/metrics.md.
+//! left unmatched are false negatives. A truth may be marked *ignored* (not visible, like VOC's
+//! "difficult" objects): it takes part in the matching, but a detection matched to it is neither a
+//! true nor a false positive, and it is no false negative when unmatched. See docs/metrics.md.
 
 use crate::detect::Detection;
 use crate::types::Footprint;
@@ -101,7 +103,10 @@ pub struct DetectionMatch {
     /// In matching order (descending detection score).
     pub pairs: Vec<MatchedPair>,
     pub unmatched_detections: Vec<usize>,
+    /// Counted truths left unmatched (ignored truths are never listed).
     pub unmatched_truths: Vec<usize>,
+    /// Detections matched to an ignored truth: not counted either way.
+    pub ignored_detections: Vec<usize>,
 }
 
 /// Matches `detections` to `truths` (see the module doc) at `iou >= iou_threshold`.
@@ -111,6 +116,19 @@ pub fn match_detections(
     kind: IouKind,
     iou_threshold: f64,
 ) -> DetectionMatch {
+    match_detections_ignoring(detections, truths, &[], kind, iou_threshold)
+}
+
+/// As [`match_detections`], with `ignored[t]` true for truths that do not count (missing
+/// entries count).
+pub fn match_detections_ignoring(
+    detections: &[Detection],
+    truths: &[TruthObject],
+    ignored: &[bool],
+    kind: IouKind,
+    iou_threshold: f64,
+) -> DetectionMatch {
+    let is_ignored = |t: usize| ignored.get(t).copied().unwrap_or(false);
     let mut order: Vec<usize> = (0..detections.len()).collect();
     let score = |i: usize| {
         let s = detections[i].score;
@@ -133,6 +151,10 @@ pub fn match_detections(
                 _ => Some((t, iou)),
             });
         match best {
+            Some((t, _)) if is_ignored(t) => {
+                taken[t] = true;
+                result.ignored_detections.push(d);
+            }
             Some((t, iou)) => {
                 taken[t] = true;
                 let truth = &truths[t];
@@ -149,7 +171,10 @@ pub fn match_detections(
         }
     }
     result.unmatched_detections.sort_unstable();
-    result.unmatched_truths = (0..truths.len()).filter(|&t| !taken[t]).collect();
+    result.ignored_detections.sort_unstable();
+    result.unmatched_truths = (0..truths.len())
+        .filter(|&t| !taken[t] && !is_ignored(t))
+        .collect();
     result.counts = DetectionCounts {
         true_positives: result.pairs.len() as u64,
         false_positives: result.unmatched_detections.len() as u64,
@@ -235,6 +260,34 @@ mod tests {
             ),
             (0, 1, 1)
         );
+    }
+
+    #[test]
+    fn a_detection_of_an_ignored_truth_counts_neither_way() {
+        let truths = [
+            truth(1, 0.0, 10.0, 5.0),
+            truth(2, 20.0, 30.0, 5.0),
+            truth(3, 40.0, 50.0, 5.0),
+        ];
+        let detections = [det(0.0, 10.0, 0.9, None), det(20.0, 30.0, 0.8, None)];
+        // Truth 2 and 3 were barely seen: the detection of 2 is ignored, missing 3 is no miss.
+        let m = match_detections_ignoring(
+            &detections,
+            &truths,
+            &[false, true, true],
+            IouKind::Oriented,
+            0.5,
+        );
+        assert_eq!(
+            (
+                m.counts.true_positives,
+                m.counts.false_positives,
+                m.counts.false_negatives
+            ),
+            (1, 0, 0)
+        );
+        assert_eq!(m.ignored_detections, vec![1]);
+        assert!(m.unmatched_truths.is_empty());
     }
 
     #[test]

@@ -12,7 +12,7 @@ mod visibility;
 
 pub use detection::{
     DEFAULT_IOU_THRESHOLD, DetectionCounts, DetectionMatch, MatchedPair, TruthObject,
-    match_detections,
+    match_detections, match_detections_ignoring,
 };
 pub use iou::{
     IouKind, clip_convex, intersection_area_m2, iou_axis_aligned, iou_oriented, polygon_area_m2,

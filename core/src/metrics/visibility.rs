@@ -4,15 +4,16 @@
 //! run's own axes, partial cells at the far edges count whole) that hold at least one labelled
 //! point of one of the run's parts; a point's cell is its position in the footprint, clamped
 //! onto the edge cells (covers and tube ends stick out by centimetres). A run is visible when
-//! that fraction reaches `min_observed_fraction`. Scoring only visible runs keeps recall about
-//! the detector, not about where the robot did not walk; the excluded count is reported beside
-//! it so the exclusion stays visible. See docs/metrics.md.
+//! that fraction reaches `min_observed_fraction`. Runs that are not visible are ignored in the
+//! matching (neither missed nor found), which keeps recall about the detector, not about where the
+//! robot did not walk; the excluded count is reported beside it. See docs/metrics.md.
 
 use std::collections::{HashMap, HashSet};
 
 use crate::sim::truth::GroundTruth;
 
-use super::TruthObject;
+use super::{DetectionMatch, IouKind, TruthObject, match_detections_ignoring};
+use crate::detect::Detection;
 
 /// Why visibility could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -61,7 +62,20 @@ pub struct Visibility {
 }
 
 impl Visibility {
-    /// The runs that count, to match detections against.
+    /// Matches detections against every run, the runs that are not visible ignored (see
+    /// [`match_detections_ignoring`]).
+    pub fn match_detections(
+        &self,
+        detections: &[Detection],
+        kind: IouKind,
+        iou_threshold: f64,
+    ) -> DetectionMatch {
+        let truths: Vec<TruthObject> = self.runs.iter().map(|r| r.truth).collect();
+        let ignored: Vec<bool> = self.runs.iter().map(|r| !r.visible).collect();
+        match_detections_ignoring(detections, &truths, &ignored, kind, iou_threshold)
+    }
+
+    /// The runs that count.
     pub fn visible_truths(&self) -> Vec<TruthObject> {
         self.runs
             .iter()
@@ -235,6 +249,22 @@ mod tests {
         let visible = v.visible_truths();
         assert_eq!(visible.len(), 1);
         assert_eq!(visible[0].id, 10);
+        // A detection of the excluded run is neither a hit nor a false alarm.
+        let on_excluded = Detection {
+            footprint: v.runs[1].truth.footprint,
+            score: 0.9,
+            class: crate::detect::DetectionClass::Scaffold,
+            height_m: None,
+        };
+        let m = v.match_detections(&[on_excluded], IouKind::Oriented, 0.5);
+        assert_eq!(
+            m.counts,
+            crate::metrics::DetectionCounts {
+                false_negatives: 1,
+                ..Default::default()
+            }
+        );
+        assert_eq!(m.ignored_detections, vec![0]);
     }
 
     #[test]
