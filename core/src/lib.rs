@@ -8,11 +8,13 @@
 //! - [`io`]: recordings in (MCAP with ROS 2 CDR or ROS 1 messages, ROS 1 `.bag`) and out
 //!   (sitescan's own MCAP), message decoding, topic roles.
 //! - [`detect`]: the detection types and the `Detector` trait; non-maximum suppression.
+//! - [`scaffold`]: the scaffold registry, scan distance (seed 0, Eq. 1), scaffold point extraction.
 //! - [`metrics`]: detection precision, recall and F1 at IoU; which truths count as visible.
 //! - [`sim`]: simulated construction sites, sensors, robots and their ground truth.
 
 pub mod detect;
 pub mod io;
 pub mod metrics;
+pub mod scaffold;
 pub mod sim;
 pub mod types;

@@ -1,0 +1,272 @@
+use super::*;
+use std::f64::consts::FRAC_PI_2;
+
+/// A height field of 0.5 m cells over x 0..40, y -5..5: `height(x)` everywhere across.
+struct TestGrid {
+    heights_m: Vec<f64>,
+}
+
+impl TestGrid {
+    const CELL_M: f64 = 0.5;
+
+    fn new(height: impl Fn(f64) -> f64) -> Self {
+        let cols = (40.0 / Self::CELL_M) as usize;
+        Self {
+            heights_m: (0..cols)
+                .map(|c| height((c as f64 + 0.5) * Self::CELL_M))
+                .collect(),
+        }
+    }
+}
+
+impl HeightField for TestGrid {
+    fn max_height_in(&self, footprint: &Footprint) -> Option<f64> {
+        let mut best: Option<f64> = None;
+        for (c, h) in self.heights_m.iter().enumerate() {
+            for r in 0..20 {
+                let x = (c as f64 + 0.5) * Self::CELL_M;
+                let y = -5.0 + (r as f64 + 0.5) * Self::CELL_M;
+                if footprint.contains(x, y, 0.0) {
+                    best = Some(best.map_or(*h, |b: f64| b.max(*h)));
+                }
+            }
+        }
+        best
+    }
+}
+
+fn flat(height_m: f64) -> TestGrid {
+    TestGrid::new(|_| height_m)
+}
+
+fn det(min_x: f64, max_x: f64, score: f32) -> Detection {
+    Detection {
+        footprint: Footprint::axis_aligned(min_x, 0.0, max_x, 1.0),
+        score,
+        class: DetectionClass::Scaffold,
+        height_m: None,
+    }
+}
+
+fn t(s: i64) -> Time {
+    Time::from_ns(s * 1_000_000_000)
+}
+
+#[test]
+fn rejected_scaffold_is_never_recreated() {
+    let mut registry = Registry::default();
+    let heights = flat(6.0);
+    assert_eq!(
+        registry.ingest(&[det(0.0, 8.0, 0.8)], &heights, t(1)),
+        vec![RegistryChange::Created { id: 1 }]
+    );
+    registry.reject(1).unwrap();
+    // The detector keeps seeing it, from other places, a bit shifted and longer.
+    for (k, d) in [det(0.0, 8.0, 0.9), det(0.5, 9.0, 0.7), det(1.0, 10.0, 0.6)]
+        .iter()
+        .enumerate()
+    {
+        let changes = registry.ingest(&[*d], &heights, t(2 + k as i64));
+        assert_eq!(changes, vec![RegistryChange::Suppressed { id: 1 }]);
+    }
+    assert_eq!(registry.scaffolds().len(), 1);
+    let s = registry.get(1).unwrap();
+    assert_eq!(s.status, Status::Rejected);
+    assert_eq!(s.observations, 4);
+    // ... and it never becomes pending, approved or scanned again.
+    for to in [Status::Approved, Status::Scanned] {
+        let err = match to {
+            Status::Approved => registry.approve(1),
+            _ => registry.mark_scanned(1),
+        };
+        assert_eq!(
+            err,
+            Err(RegistryError::IllegalTransition {
+                id: 1,
+                from: Status::Rejected,
+                to
+            })
+        );
+    }
+}
+
+#[test]
+fn two_halves_of_a_long_scaffold_merge_into_one() {
+    // A 20 m run: first its west half is seen, then (half a metre of it hidden) its east half.
+    let mut registry = Registry::default();
+    let heights = flat(8.0);
+    registry.ingest(&[det(0.0, 10.0, 0.9)], &heights, t(1));
+    let changes = registry.ingest(&[det(10.5, 20.0, 0.8)], &heights, t(2));
+    assert_eq!(changes, vec![RegistryChange::Refined { id: 1 }]);
+    let s = registry.scaffolds()[0];
+    assert_eq!(registry.scaffolds().len(), 1);
+    assert!(
+        (s.footprint.length_m - 20.0).abs() < 1e-9,
+        "{:?}",
+        s.footprint
+    );
+    assert!((s.footprint.depth_m - 1.0).abs() < 1e-9);
+    assert!((s.footprint.center_x_m - 10.0).abs() < 1e-9);
+    assert_eq!((s.observations, s.first_seen, s.last_seen), (2, t(1), t(2)));
+    assert_eq!(s.score, 0.9);
+}
+
+#[test]
+fn halves_seen_apart_merge_when_a_detection_joins_them() {
+    // The middle 4 m hidden behind a container: two scaffolds, until the whole run is seen.
+    let mut registry = Registry::default();
+    let heights = flat(8.0);
+    let changes = registry.ingest(&[det(0.0, 8.0, 0.9), det(12.0, 20.0, 0.8)], &heights, t(1));
+    assert_eq!(
+        changes,
+        vec![
+            RegistryChange::Created { id: 1 },
+            RegistryChange::Created { id: 2 }
+        ]
+    );
+    let changes = registry.ingest(&[det(0.0, 20.0, 0.7)], &heights, t(2));
+    assert_eq!(
+        changes,
+        vec![
+            RegistryChange::Refined { id: 1 },
+            RegistryChange::Merged {
+                kept: 1,
+                absorbed: 2
+            }
+        ]
+    );
+    let s = registry.scaffolds();
+    assert_eq!(s.len(), 1);
+    assert!((s[0].footprint.length_m - 20.0).abs() < 1e-9);
+    assert_eq!(s[0].observations, 3);
+    assert!(registry.get(2).is_none(), "id 2 is retired");
+    // A new scaffold elsewhere gets id 3, not 2.
+    let far = Detection {
+        footprint: Footprint::axis_aligned(30.0, 0.0, 38.0, 1.0),
+        ..det(0.0, 1.0, 0.5)
+    };
+    assert_eq!(
+        registry.ingest(&[far], &heights, t(3)),
+        vec![RegistryChange::Created { id: 3 }]
+    );
+}
+
+#[test]
+fn two_scaffolds_5_m_apart_stay_two() {
+    let mut registry = Registry::default();
+    let heights = flat(6.0);
+    registry.ingest(&[det(0.0, 10.0, 0.9), det(15.0, 25.0, 0.9)], &heights, t(1));
+    registry.ingest(&[det(15.0, 25.0, 0.9), det(0.0, 10.0, 0.9)], &heights, t(2));
+    let s = registry.scaffolds();
+    assert_eq!(s.len(), 2);
+    assert!((s[0].footprint.center_x_m - 5.0).abs() < 1e-9);
+    assert!((s[1].footprint.center_x_m - 20.0).abs() < 1e-9);
+    assert_eq!((s[0].observations, s[1].observations), (2, 2));
+}
+
+#[test]
+fn the_two_runs_of_an_l_stay_two() {
+    // One run along x, the other along y, touching at the corner.
+    let mut registry = Registry::default();
+    let heights = flat(6.0);
+    let along_y = Detection {
+        footprint: Footprint {
+            center_x_m: 9.5,
+            center_y_m: 6.0,
+            length_m: 10.0,
+            depth_m: 1.0,
+            yaw_rad: FRAC_PI_2,
+        },
+        ..det(0.0, 1.0, 0.8)
+    };
+    registry.ingest(&[det(0.0, 10.0, 0.9), along_y], &heights, t(1));
+    assert_eq!(registry.scaffolds().len(), 2);
+    let second = registry.scaffolds()[1].footprint;
+    assert!((second.length_m - 10.0).abs() < 1e-9 && (second.yaw_rad - FRAC_PI_2).abs() < 1e-9);
+}
+
+#[test]
+fn height_refines_upward() {
+    // The run is 6 m tall at its west end and 10 m tall from x = 12 on.
+    let heights = TestGrid::new(|x| if x < 12.0 { 6.0 } else { 10.0 });
+    let mut registry = Registry::default();
+    registry.ingest(&[det(0.0, 10.0, 0.9)], &heights, t(1));
+    assert_eq!(registry.get(1).unwrap().height_m, 6.0);
+    registry.ingest(&[det(8.0, 16.0, 0.9)], &heights, t(2));
+    assert_eq!(registry.get(1).unwrap().height_m, 10.0);
+    // A later frame whose height field is lower (points not yet re-accumulated) keeps the max.
+    registry.ingest(&[det(0.0, 10.0, 0.9)], &flat(3.0), t(3));
+    assert_eq!(registry.get(1).unwrap().height_m, 10.0);
+}
+
+#[test]
+fn a_detection_without_height_field_cells_uses_its_own_height() {
+    let mut registry = Registry::default();
+    let mut d = det(0.0, 10.0, 0.9);
+    d.height_m = Some(7.5);
+    registry.ingest(&[d], &|_: &Footprint| None, t(1));
+    assert_eq!(registry.get(1).unwrap().height_m, 7.5);
+}
+
+#[test]
+fn ids_follow_the_score_and_unusable_detections_are_skipped() {
+    let mut registry = Registry::default();
+    let mut nan = det(30.0, 35.0, 0.99);
+    nan.footprint.center_x_m = f64::NAN;
+    let mut other = det(40.0, 45.0, 0.99);
+    other.class = DetectionClass::Label(2);
+    let changes = registry.ingest(
+        &[det(0.0, 5.0, 0.3), nan, det(10.0, 15.0, 0.8), other],
+        &flat(4.0),
+        t(1),
+    );
+    assert_eq!(
+        changes,
+        vec![
+            RegistryChange::Created { id: 1 },
+            RegistryChange::Created { id: 2 }
+        ]
+    );
+    assert!((registry.get(1).unwrap().footprint.center_x_m - 12.5).abs() < 1e-9);
+}
+
+#[test]
+fn status_changes_follow_the_legal_table() {
+    let mut registry = Registry::default();
+    registry.ingest(
+        &[det(0.0, 5.0, 0.9), det(10.0, 15.0, 0.8)],
+        &flat(4.0),
+        t(1),
+    );
+    assert_eq!(
+        registry.approve(1),
+        Ok(StatusChange {
+            id: 1,
+            from: Status::Detected,
+            to: Status::Approved
+        })
+    );
+    assert!(registry.approve(1).is_ok(), "approving twice is a no-op");
+    assert!(registry.mark_scanned(1).is_ok());
+    assert_eq!(
+        registry.approve(1),
+        Err(RegistryError::IllegalTransition {
+            id: 1,
+            from: Status::Scanned,
+            to: Status::Approved
+        })
+    );
+    assert!(
+        registry.reject(1).is_ok(),
+        "a scanned scaffold can still be rejected"
+    );
+    assert!(
+        registry.mark_scanned(2).is_ok(),
+        "no inspector: scanned straight away"
+    );
+    assert_eq!(registry.reject(9), Err(RegistryError::UnknownId { id: 9 }));
+    assert_eq!(
+        registry.reject(9).unwrap_err().to_string(),
+        "no scaffold with id 9"
+    );
+}
