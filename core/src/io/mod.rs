@@ -2,7 +2,8 @@
 //!
 //! Owns opening a recording of either container ([`Recording::open`] sniffs the magic), the one
 //! log-time ordered message stream across topics (lazy, with seek), decoding of the message
-//! types sitescan uses, topic roles, `info` statistics, and sitescan's own MCAP writer.
+//! types sitescan uses, topic roles, `info` statistics, sitescan's own MCAP writer, and point
+//! cloud export (PLY in `ply`, LAS 1.2 in `las`).
 //! Layers, bottom up: `wire` (bytes) -> `msgs`/`pointcloud2` (layouts) ; `mcap_read`/`bag`
 //! (containers) -> `raw` (their common records) -> `merge` (ordering) -> [`Recording`].
 
@@ -10,10 +11,12 @@ mod bag;
 mod cloud_layout;
 mod error;
 mod info;
+mod las;
 mod mcap_read;
 mod mcap_write;
 mod merge;
 mod msgs;
+mod ply;
 mod pointcloud2;
 mod raw;
 mod roles;
@@ -27,10 +30,12 @@ pub use bag::BagFile;
 pub use cloud_layout::{CloudLayout, FieldType, RawCloud};
 pub use error::ReadError;
 pub use info::{RecordingInfo, TopicInfo};
+pub use las::{IntensityScale, LasError, LasOptions, LasQuantization, write_las};
 pub use mcap_read::McapFile;
 pub use mcap_write::{McapWriter, WriteError};
 pub use merge::MessageStream;
 pub use msgs::{Message, MessageKind, decode, encode};
+pub use ply::{PlyError, PlyFormat, write_ply};
 pub use raw::{BlockInfo, BlockSource, Catalog, Channel, MessageEncoding, RawMessage};
 pub use roles::{Role, RoleAssignment, RoleOverride, RoleSource, TopicRole, assign_roles};
 
