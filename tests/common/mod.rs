@@ -52,3 +52,21 @@ pub fn scratch_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("scratch dir");
     dir
 }
+
+/// Whether the tests run under CI (`CI` set to anything but empty, `0` or `false`).
+pub fn in_ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "0" && !v.eq_ignore_ascii_case("false"))
+}
+
+/// The peers' Python for a test that may skip: None (with a message saying why) only when
+/// `SITESCAN_PEER_PYTHON` is unset and not under CI; under CI a missing peer fails the test.
+pub fn peer_python_or_skip(test: &str) -> Option<PathBuf> {
+    if std::env::var_os("SITESCAN_PEER_PYTHON").is_none() && !in_ci() {
+        eprintln!(
+            "{test}: SKIPPED: SITESCAN_PEER_PYTHON is unset; run tests/run.sh (or set it to the \
+             python of target/peers-venv) to check against the Python peers"
+        );
+        return None;
+    }
+    Some(peer_python())
+}
