@@ -22,9 +22,10 @@
 //! - A detection that is the same as a **rejected** scaffold refines it like any other (so the
 //!   rejected one keeps covering what it covers) and reports [`RegistryChange::Suppressed`]: a
 //!   rejected scaffold is never re-created at its place and never pending again.
-//! - After a refinement, a `Detected` scaffold that has come to be the same as another `Detected`
-//!   one is merged with it (the lower id stays, the other id is retired). Scaffolds an inspector
-//!   has decided on are never merged away.
+//! - After a refinement, the refined scaffold and any it has come to be the same as are merged
+//!   when one of the two is still `Detected` and neither is rejected; the survivor is the one an
+//!   inspector has decided on, else the lower id, and the other id is retired. A scaffold an
+//!   inspector has decided on is never merged away, and a rejected one never swallows another.
 
 use super::geometry::{
     axis_difference_rad, canonical, gap_m, grown, is_elongated, overlap_of_smaller,
@@ -284,21 +285,32 @@ impl Registry {
         }
     }
 
-    /// Merges into scaffold `k` every `Detected` scaffold that it has come to be the same as.
+    /// Merges scaffold `k` (unless rejected) with every scaffold it has come to be the same as,
+    /// where one of the two is pending and neither rejected. The survivor is the one an
+    /// inspector has decided on, else the lower id.
     fn merge_neighbours(
         &mut self,
         mut k: usize,
         heights: &dyn HeightField,
         changes: &mut Vec<RegistryChange>,
     ) {
-        while self.scaffolds[k].status == Status::Detected {
+        while self.scaffolds[k].status != Status::Rejected {
             let footprint = self.scaffolds[k].footprint;
-            let Some(j) = self.nearest_same(&footprint, Some(k), |s| s.status == Status::Detected)
-            else {
+            let k_pending = self.scaffolds[k].status == Status::Detected;
+            // One of the two must be pending; a rejected one takes no part.
+            let Some(j) = self.nearest_same(&footprint, Some(k), |s| {
+                s.status == Status::Detected || (k_pending && s.status != Status::Rejected)
+            }) else {
                 return;
             };
-            let (keep, gone) = if j < k { (j, k) } else { (k, j) };
+            let j_pending = self.scaffolds[j].status == Status::Detected;
+            let (keep, gone) = if k_pending && (!j_pending || j < k) {
+                (j, k)
+            } else {
+                (k, j)
+            };
             let absorbed = self.scaffolds.remove(gone);
+            let keep = if gone < keep { keep - 1 } else { keep };
             let absorbed_footprint = absorbed.footprint;
             {
                 let s = &mut self.scaffolds[keep];

@@ -152,6 +152,31 @@ fn halves_seen_apart_merge_when_a_detection_joins_them() {
 }
 
 #[test]
+fn an_approved_scaffold_absorbs_a_pending_duplicate_and_keeps_its_id() {
+    let mut registry = Registry::default();
+    let heights = flat(8.0);
+    registry.ingest(&[det(12.0, 20.0, 0.9), det(0.0, 8.0, 0.8)], &heights, t(1));
+    registry.approve(2).unwrap();
+    let changes = registry.ingest(&[det(0.0, 20.0, 0.7)], &heights, t(2));
+    // The joining box overlaps both wholly; the tie goes to the lower id, 1, which it refines. 1 is
+    // pending and 2 approved: 1 goes into 2.
+    assert_eq!(
+        changes,
+        vec![
+            RegistryChange::Refined { id: 1 },
+            RegistryChange::Merged {
+                kept: 2,
+                absorbed: 1
+            }
+        ]
+    );
+    let s = registry.scaffolds();
+    assert_eq!(s.len(), 1);
+    assert_eq!((s[0].id, s[0].status), (2, Status::Approved));
+    assert!((s[0].footprint.length_m - 20.0).abs() < 1e-9);
+}
+
+#[test]
 fn two_scaffolds_5_m_apart_stay_two() {
     let mut registry = Registry::default();
     let heights = flat(6.0);
