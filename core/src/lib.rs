@@ -7,8 +7,11 @@
 //! - [`types`]: time, poses, point clouds, twists, laser scans, occupancy grids, images.
 //! - [`io`]: recordings in (MCAP with ROS 2 CDR or ROS 1 messages, ROS 1 `.bag`) and out
 //!   (sitescan's own MCAP), message decoding, topic roles.
+//! - [`map`]: the registered 3D map (voxel hash, ROI crop, chunked store with versions) and
+//!   its ground height estimate.
 //! - [`sim`]: simulated construction sites, sensors, robots and their ground truth.
 
 pub mod io;
+pub mod map;
 pub mod sim;
 pub mod types;
