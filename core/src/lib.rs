@@ -9,8 +9,11 @@
 //!   (sitescan's own MCAP), message decoding, topic roles.
 //! - [`map`]: the registered 3D map (voxel hash, ROI crop, chunked store with versions) and
 //!   its ground height estimate.
+//! - [`bev`]: bird's-eye-view projection of the map: height, density and intensity planes,
+//!   pixel <-> map transforms, images.
 //! - [`sim`]: simulated construction sites, sensors, robots and their ground truth.
 
+pub mod bev;
 pub mod io;
 pub mod map;
 pub mod sim;
