@@ -13,16 +13,38 @@ use crate::types::Footprint;
 /// Edge of the dirty tiles an update reports (a 600 x 600 px BEV has 10 x 10).
 pub const TILE_PX: u32 = 64;
 
+/// The raw planes of one pixel, side by side so that a point touches one cache line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Cell {
+    /// Max z (map frame); `-inf` where no point fell.
+    max_z_m: f32,
+    /// Map points (voxels).
+    count: u32,
+    /// Max intensity; `-inf` where no point fell.
+    max_intensity: f32,
+}
+
+const EMPTY: Cell = Cell {
+    max_z_m: f32::NEG_INFINITY,
+    count: 0,
+    max_intensity: f32::NEG_INFINITY,
+};
+
+impl Cell {
+    #[inline]
+    fn add(&mut self, z_m: f32, intensity: f32) {
+        self.max_z_m = self.max_z_m.max(z_m);
+        self.count += 1;
+        self.max_intensity = self.max_intensity.max(intensity);
+    }
+}
+
 /// Height, density and intensity planes over a [`BevGrid`] (see the module doc of `bev`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bev {
     grid: BevGrid,
-    /// Max z (map frame) per pixel, row-major; `-inf` where no point fell.
-    max_z_m: Vec<f32>,
-    /// Map points (voxels) per pixel.
-    count: Vec<u32>,
-    /// Max intensity per pixel; `-inf` where no point fell.
-    max_intensity: Vec<f32>,
+    /// Row-major.
+    cells: Vec<Cell>,
     /// The map version the planes hold.
     map_version: u64,
 }
@@ -109,12 +131,9 @@ impl Dirty {
 impl Bev {
     /// Empty planes (map version 0).
     pub fn new(grid: BevGrid) -> Bev {
-        let n = grid.len();
         Bev {
             grid,
-            max_z_m: vec![f32::NEG_INFINITY; n],
-            count: vec![0; n],
-            max_intensity: vec![f32::NEG_INFINITY; n],
+            cells: vec![EMPTY; grid.len()],
             map_version: 0,
         }
     }
@@ -122,18 +141,14 @@ impl Bev {
     /// The full projection of the whole map.
     pub fn project(grid: BevGrid, map: &VoxelMap) -> Bev {
         let mut bev = Bev::new(grid);
-        let (w, h) = (grid.width_px, grid.height_px);
+        let w = grid.width_px as usize;
         for chunk in map.chunks() {
             for (p, &intensity) in chunk.positions_m.iter().zip(&chunk.max_intensity) {
                 if let Some((c, r)) = grid.pixel_of(f64::from(p[0]), f64::from(p[1])) {
-                    let i = r as usize * w as usize + c as usize;
-                    bev.max_z_m[i] = bev.max_z_m[i].max(p[2]);
-                    bev.count[i] += 1;
-                    bev.max_intensity[i] = bev.max_intensity[i].max(intensity);
+                    bev.cells[r as usize * w + c as usize].add(p[2], intensity);
                 }
             }
         }
-        debug_assert_eq!(bev.max_z_m.len(), (w * h) as usize);
         bev.map_version = map.version();
         bev
     }
@@ -163,10 +178,7 @@ impl Bev {
                     outside += 1;
                     continue;
                 };
-                let i = row as usize * w + col as usize;
-                self.max_z_m[i] = self.max_z_m[i].max(p[2]);
-                self.count[i] += 1;
-                self.max_intensity[i] = self.max_intensity[i].max(intensity);
+                self.cells[row as usize * w + col as usize].add(p[2], intensity);
                 dirty.mark(col, row);
             }
         }
@@ -179,9 +191,9 @@ impl Bev {
                 continue;
             };
             raised += 1;
-            let i = row as usize * w + col as usize;
-            if intensity > self.max_intensity[i] {
-                self.max_intensity[i] = intensity;
+            let cell = &mut self.cells[row as usize * w + col as usize];
+            if intensity > cell.max_intensity {
+                cell.max_intensity = intensity;
                 dirty.mark(col, row);
             }
         }
@@ -214,13 +226,13 @@ impl Bev {
 
     /// Max z (map frame) in pixel (col, row); None where no point fell or outside the grid.
     pub fn max_z_m(&self, col: u32, row: u32) -> Option<f32> {
-        let z = self.max_z_m[self.index(col, row)?];
+        let z = self.cells[self.index(col, row)?].max_z_m;
         (z > f32::NEG_INFINITY).then_some(z)
     }
 
     /// Map points (voxels) in pixel (col, row).
     pub fn count(&self, col: u32, row: u32) -> u32 {
-        self.index(col, row).map_or(0, |i| self.count[i])
+        self.index(col, row).map_or(0, |i| self.cells[i].count)
     }
 
     /// Density of pixel (col, row): `min(1, ln(N + 1) / ln 64)`.
@@ -230,14 +242,18 @@ impl Bev {
 
     /// Max intensity in pixel (col, row); None where no point fell.
     pub fn max_intensity(&self, col: u32, row: u32) -> Option<f32> {
-        let v = self.max_intensity[self.index(col, row)?];
+        let v = self.cells[self.index(col, row)?].max_intensity;
         (v > f32::NEG_INFINITY).then_some(v)
     }
 
-    /// The raw planes, row-major: max z (`-inf` where empty), count, max intensity (`-inf`
-    /// where empty). For comparing BEVs bit for bit and for uploads.
-    pub fn raw_planes(&self) -> (&[f32], &[u32], &[f32]) {
-        (&self.max_z_m, &self.count, &self.max_intensity)
+    /// Copies of the raw planes, row-major: max z (`-inf` where empty), count, max intensity
+    /// (`-inf` where empty). For comparing BEVs bit for bit and for uploads.
+    pub fn raw_planes(&self) -> (Vec<f32>, Vec<u32>, Vec<f32>) {
+        (
+            self.cells.iter().map(|c| c.max_z_m).collect(),
+            self.cells.iter().map(|c| c.count).collect(),
+            self.cells.iter().map(|c| c.max_intensity).collect(),
+        )
     }
 
     fn ground_raster(&self, ground: &GroundGrid) -> GroundRaster {
@@ -262,7 +278,7 @@ impl Bev {
         for row in 0..g.height_px {
             for col in 0..g.width_px {
                 let i = row as usize * g.width_px as usize + col as usize;
-                let z = self.max_z_m[i];
+                let z = self.cells[i].max_z_m;
                 if z > f32::NEG_INFINITY {
                     let (x, y) = g.map_from_pixel(col, row);
                     out[i] = (z - raster.height_at(x, y).unwrap_or(0.0)).max(0.0);
@@ -274,12 +290,18 @@ impl Bev {
 
     /// The density plane, row-major (0 where empty).
     pub fn density_plane(&self) -> Vec<f32> {
-        self.count.iter().map(|&n| density_of_count(n)).collect()
+        self.cells
+            .iter()
+            .map(|c| density_of_count(c.count))
+            .collect()
     }
 
     /// The max-intensity plane, row-major (0 where empty).
     pub fn intensity_plane(&self) -> Vec<f32> {
-        self.max_intensity.iter().map(|&v| v.max(0.0)).collect()
+        self.cells
+            .iter()
+            .map(|c| c.max_intensity.max(0.0))
+            .collect()
     }
 
     /// The max height above ground inside an oriented box (seed 0: "the highest pixel inside

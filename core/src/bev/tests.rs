@@ -140,7 +140,7 @@ fn incremental_updates_over_20_scans_equal_a_full_projection_bit_for_bit() {
         let (z, n, i) = b.raw_planes();
         let z: Vec<u32> = z.iter().map(|v| v.to_bits()).collect();
         let i: Vec<u32> = i.iter().map(|v| v.to_bits()).collect();
-        (z, n.to_vec(), i)
+        (z, n, i)
     };
     assert!(
         bits(&bev) == bits(&full),
