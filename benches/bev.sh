@@ -55,8 +55,9 @@ print("|---|---|---|---|---|")
 n = r["scan_points"]
 print(f"| map insert, {r['sweeps']} scans into a growing map | {n:,} scan points | {r['insert_s']:.3f} s "
       f"(median {r['insert_median_ms']:.2f} ms, max {r['insert_max_ms']:.2f} ms per scan) | {mp(n, r['insert_s'])} | |")
-print(f"| voxel lookup alone, std SipHash | {n:,} | {r['voxel_lookup_std_s']:.3f} s | {mp(n, r['voxel_lookup_std_s'])} | |")
-print(f"| voxel lookup alone, GridHasher | {n:,} | {r['voxel_lookup_grid_s']:.3f} s | {mp(n, r['voxel_lookup_grid_s'])} | |")
+print(f"| voxel lookup alone, one entry per voxel, std SipHash | {n:,} | {r['voxel_lookup_std_s']:.3f} s | {mp(n, r['voxel_lookup_std_s'])} | |")
+print(f"| voxel lookup alone, one entry per voxel, GridHasher | {n:,} | {r['voxel_lookup_grid_s']:.3f} s | {mp(n, r['voxel_lookup_grid_s'])} | |")
+print(f"| voxel lookup alone, `VoxelIndex` (4x4x4 bricks, GridHasher; {r['bricks']:,} bricks) | {n:,} | {r['voxel_lookup_bricks_s']:.3f} s | {mp(n, r['voxel_lookup_bricks_s'])} | |")
 print(f"| BEV incremental `update`, 30 m grid, after each scan | {n:,} scan points ({r['updated_points']:,} new or raised voxels) "
       f"| {r['update_s']:.3f} s (median {r['update_median_ms']:.2f} ms, max {r['update_max_ms']:.2f} ms per scan) "
       f"| {mp(n, r['update_s'])} of scan | |")

@@ -9,8 +9,9 @@
 //! DIR must be absolute (cargo runs the binary in `core/`). Measured:
 //!
 //! - **map insert**: each scan into the growing `VoxelMap` (points per second of scan points);
-//!   also the voxel lookup alone with `std`'s SipHash and with the map's `GridHasher`, on the
-//!   same scans (why the map does not use `std`'s default hasher);
+//!   also the voxel lookup alone, one hash entry per voxel with `std`'s SipHash and with the
+//!   map's `GridHasher`, and the map's brick index (`VoxelIndex`), on the same scans (why the
+//!   map uses neither `std`'s default hasher nor one entry per voxel);
 //! - **BEV incremental**: `Bev::update` after each insert (the default 30 m x 30 m grid);
 //! - **BEV full**: `Bev::project` of the final map, `--reps` times (median), into the default
 //!   grid and into a grid over the whole site; and reading the height plane and the RGB image.
@@ -28,7 +29,7 @@ use std::time::Instant;
 use nalgebra::{Point2, Vector3};
 use rayon::prelude::*;
 use sitescan_core::bev::{Bev, BevConfig, BevGrid, BevScale};
-use sitescan_core::map::{GridBuildHasher, MapConfig, VoxelKey, VoxelMap};
+use sitescan_core::map::{GridBuildHasher, MapConfig, VoxelIndex, VoxelKey, VoxelMap};
 use sitescan_core::sim::lidar::ColumnBlock;
 use sitescan_core::sim::survey::{FreeGrid, survey_route, survey_stops};
 use sitescan_core::sim::{
@@ -105,6 +106,26 @@ fn voxel_lookup_s<S: BuildHasher + Default>(map: &VoxelMap, scans: &[PointCloud]
     s
 }
 
+/// Seconds to look up (and insert) every point's voxel in the map's brick index.
+fn brick_lookup_s(map: &VoxelMap, scans: &[PointCloud]) -> f64 {
+    let mut voxels = VoxelIndex::default();
+    let mut n = 0u32;
+    let started = Instant::now();
+    for scan in scans {
+        for p in &scan.positions_m {
+            if let Some(k) = map.voxel_of(p) {
+                voxels.get_or_insert_with(&k, || {
+                    n += 1;
+                    n - 1
+                });
+            }
+        }
+    }
+    let s = started.elapsed().as_secs_f64();
+    std::hint::black_box(voxels.bricks());
+    s
+}
+
 fn write_planes(path: &Path, bev: &Bev) {
     let (z, n, i) = bev.raw_planes();
     let mut bytes = Vec::with_capacity(z.len() * 12);
@@ -169,9 +190,13 @@ fn main() {
         updated_points += u.new_points + u.raised;
     }
     let insert_total: f64 = insert_s.iter().sum();
+    let mut slowest: Vec<(usize, f64)> = insert_s.iter().copied().enumerate().collect();
+    slowest.sort_by(|a, b| b.1.total_cmp(&a.1));
+    slowest.truncate(5);
     let update_total: f64 = update_s.iter().sum();
     let std_s = voxel_lookup_s::<std::collections::hash_map::RandomState>(&map, &scans);
     let grid_s = voxel_lookup_s::<GridBuildHasher>(&map, &scans);
+    let brick_s = brick_lookup_s(&map, &scans);
 
     // Full projections of the final map.
     let r = &site.truth.region;
@@ -243,10 +268,12 @@ fn main() {
         "sweeps": sweeps, "reps": reps, "scan_points": scan_points, "map_points": map.len(),
         "insert_s": insert_total, "insert_median_ms": ms(median(&mut insert_s)),
         "insert_max_ms": ms(insert_s.iter().copied().fold(0.0, f64::max)),
+        "insert_slowest_scan_ms": slowest.iter().map(|&(i, s)| (i, ms(s))).collect::<Vec<_>>(),
         "update_s": update_total, "update_median_ms": ms(median(&mut update_s)),
         "update_max_ms": ms(update_s.iter().copied().fold(0.0, f64::max)),
         "updated_points": updated_points,
         "voxel_lookup_std_s": std_s, "voxel_lookup_grid_s": grid_s,
+        "voxel_lookup_bricks_s": brick_s, "bricks": map.bricks(),
         "full": full,
     });
     let text = serde_json::to_string_pretty(&out).expect("json");

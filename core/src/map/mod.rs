@@ -1,9 +1,10 @@
 //! The registered 3D map: scans already in the map frame, merged into one growing cloud.
 //!
 //! Owns [`VoxelMap`] (a voxel hash that keeps one representative point per voxel, with an
-//! optional region-of-interest crop), its append-only chunked point store with a version and
-//! [`MapChanges`] (what a GPU renderer or the BEV must catch up on), and the coarse ground height
-//! estimate [`GroundGrid`]. Its settings are [`MapConfig`].
+//! optional region-of-interest crop; the hash is [`VoxelIndex`], keyed by 4 x 4 x 4-voxel
+//! bricks), its append-only chunked point store with a version and [`MapChanges`] (what a GPU
+//! renderer or the BEV must catch up on), and the coarse ground height estimate
+//! [`GroundGrid`]. Its settings are [`MapConfig`].
 //!
 //! Does not own registration (scans come registered, from LIO-SAM's `cloud_registered_raw` or
 //! from `odometry`), the bird's-eye view (`bev`), drawing, or the 2D occupancy grid.
@@ -15,6 +16,7 @@
 //! voxel's hit count and its max intensity (the BEV's intensity plane is the max intensity, see
 //! `bev`). Points are not averaged: an average would move uploaded points and blur thin tubes.
 
+mod bricks;
 mod config;
 mod ground;
 mod hash;
@@ -26,6 +28,7 @@ mod tests;
 #[cfg(test)]
 pub(crate) mod testscans;
 
+pub use bricks::VoxelIndex;
 pub use config::{GroundConfig, MapConfig, MapRoi};
 pub use ground::{GroundGrid, GroundRaster};
 pub use hash::{GridBuildHasher, GridHasher};

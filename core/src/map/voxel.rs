@@ -1,14 +1,11 @@
 //! The voxel hash: which voxel a point falls in, and whether the map already has it.
 //!
 //! Owns [`VoxelMap`] (the map's public face: insert a registered scan, read points, ask what
-//! changed), [`VoxelKey`] and [`InsertStats`]. The point store is `store`, the ground estimate
-//! `ground`; this file wires them.
+//! changed), [`VoxelKey`] and [`InsertStats`]. The voxel index is `bricks`, the point store
+//! `store`, the ground estimate `ground`; this file wires them.
 
-use std::collections::HashMap;
-use std::collections::hash_map::Entry;
-
+use super::bricks::VoxelIndex;
 use super::ground::GroundGrid;
-use super::hash::GridBuildHasher;
 use super::store::{MapChanges, MapChunk, PointStore};
 use super::{MapConfig, MapError};
 use crate::types::PointCloud;
@@ -51,7 +48,7 @@ impl InsertStats {
 pub struct VoxelMap {
     config: MapConfig,
     voxels_per_m: f64,
-    voxels: HashMap<VoxelKey, u32, GridBuildHasher>,
+    voxels: VoxelIndex,
     store: PointStore,
     ground: GroundGrid,
     frame_id: Option<String>,
@@ -64,7 +61,7 @@ impl VoxelMap {
         config.validate()?;
         Ok(VoxelMap {
             voxels_per_m: 1.0 / config.voxel_size_m,
-            voxels: HashMap::default(),
+            voxels: VoxelIndex::default(),
             store: PointStore::new(),
             ground: GroundGrid::new(config.ground.clone()),
             frame_id: None,
@@ -124,7 +121,8 @@ impl VoxelMap {
                 None => self.frame_id = Some(cloud_in_map.frame_id.clone()),
             }
         }
-        if self.store.len() + cloud_in_map.len() > u32::MAX as usize {
+        // Slots hold index + 1, so the last index is u32::MAX - 1.
+        if self.store.len() + cloud_in_map.len() >= u32::MAX as usize {
             return Err(MapError::Full {
                 points: self.store.len(),
                 scan_points: cloud_in_map.len(),
@@ -156,16 +154,16 @@ impl VoxelMap {
             } else {
                 0.0
             };
-            match self.voxels.entry(key) {
-                Entry::Occupied(e) => {
-                    self.store.hit(*e.get(), intensity);
-                    stats.merged += 1;
-                }
-                Entry::Vacant(e) => {
-                    e.insert(self.store.push(*p, intensity));
-                    self.ground.add(p);
-                    stats.new_voxels += 1;
-                }
+            let store = &mut self.store;
+            let (index, new) = self
+                .voxels
+                .get_or_insert_with(&key, || store.push(*p, intensity));
+            if new {
+                self.ground.add(p);
+                stats.new_voxels += 1;
+            } else {
+                self.store.hit(index, intensity);
+                stats.merged += 1;
             }
         }
         if self.store.commit() {
@@ -223,7 +221,12 @@ impl VoxelMap {
     /// The index of the voxel a point falls in, if the map has that voxel.
     pub fn voxel_index(&self, point_in_map: &[f32; 3]) -> Option<usize> {
         let key = self.voxel_of(point_in_map)?;
-        self.voxels.get(&key).map(|&i| i as usize)
+        self.voxels.get(&key).map(|i| i as usize)
+    }
+
+    /// Number of 4 x 4 x 4-voxel bricks the voxel index holds (its memory: 256 B each).
+    pub fn bricks(&self) -> usize {
+        self.voxels.bricks()
     }
 
     /// The ground height estimate.
