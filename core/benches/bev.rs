@@ -250,8 +250,8 @@ fn main() {
         std::fs::File::create(dir.join("map_xyzi.f32")).expect("create map file"),
     );
     for chunk in map.chunks() {
-        for (p, i) in chunk.positions_m.iter().zip(&chunk.max_intensity) {
-            for v in [p[0], p[1], p[2], *i] {
+        for (p, stats) in chunk.positions_m.iter().zip(&chunk.stats) {
+            for v in [p[0], p[1], p[2], stats.max_intensity] {
                 f.write_all(&v.to_le_bytes()).expect("write map");
             }
         }

@@ -131,9 +131,10 @@ impl BevGrid {
     /// The pixel (col, row) that map-frame (x, y) falls in; None outside the grid.
     #[inline]
     pub fn pixel_of(&self, x_m: f64, y_m: f64) -> Option<(u32, u32)> {
-        let col = ((x_m - self.min_x_m) / self.resolution_m).floor();
-        let up = ((y_m - self.min_y_m) / self.resolution_m).floor();
-        // Written so that NaN fails too.
+        let col = (x_m - self.min_x_m) / self.resolution_m;
+        let up = (y_m - self.min_y_m) / self.resolution_m;
+        // floor(q) is in 0..w exactly when q is in [0, w), and then the cast (truncation) is
+        // the floor: no libm `floor` call per point. Written so that NaN fails too.
         if col >= 0.0
             && col < f64::from(self.width_px)
             && up >= 0.0

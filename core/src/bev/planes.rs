@@ -7,7 +7,7 @@
 
 use super::grid::{BevGrid, PixelRect};
 use super::{BevError, density_of_count};
-use crate::map::{GroundGrid, GroundRaster, VoxelMap};
+use crate::map::{GroundGrid, GroundRaster, VoxelMap, VoxelStats};
 use crate::types::Footprint;
 
 /// Edge of the dirty tiles an update reports (a 600 x 600 px BEV has 10 x 10).
@@ -143,9 +143,9 @@ impl Bev {
         let mut bev = Bev::new(grid);
         let w = grid.width_px as usize;
         for chunk in map.chunks() {
-            for (p, &intensity) in chunk.positions_m.iter().zip(&chunk.max_intensity) {
+            for (p, stats) in chunk.positions_m.iter().zip(&chunk.stats) {
                 if let Some((c, r)) = grid.pixel_of(f64::from(p[0]), f64::from(p[1])) {
-                    bev.cells[r as usize * w + c as usize].add(p[2], intensity);
+                    bev.cells[r as usize * w + c as usize].add(p[2], stats.max_intensity);
                 }
             }
         }
@@ -171,14 +171,14 @@ impl Bev {
         for (c, range) in changes.new_chunk_ranges() {
             let Some(chunk) = chunks.get(c) else { continue };
             let points = chunk.positions_m.get(range.clone()).unwrap_or_default();
-            let intensities = chunk.max_intensity.get(range).unwrap_or_default();
-            for (p, &intensity) in points.iter().zip(intensities) {
+            let stats = chunk.stats.get(range).unwrap_or_default();
+            for (p, &VoxelStats { max_intensity, .. }) in points.iter().zip(stats) {
                 new_points += 1;
                 let Some((col, row)) = grid.pixel_of(f64::from(p[0]), f64::from(p[1])) else {
                     outside += 1;
                     continue;
                 };
-                self.cells[row as usize * w + col as usize].add(p[2], intensity);
+                self.cells[row as usize * w + col as usize].add(p[2], max_intensity);
                 dirty.mark(col, row);
             }
         }
@@ -290,9 +290,11 @@ impl Bev {
 
     /// The density plane, row-major (0 where empty).
     pub fn density_plane(&self) -> Vec<f32> {
+        // The density saturates at 63 points: a table of the 64 values saves a `ln` per pixel.
+        let table: Vec<f32> = (0..64).map(density_of_count).collect();
         self.cells
             .iter()
-            .map(|c| density_of_count(c.count))
+            .map(|c| table.get(c.count as usize).copied().unwrap_or(1.0))
             .collect()
     }
 

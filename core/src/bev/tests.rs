@@ -58,6 +58,11 @@ fn density_follows_complex_yolo() {
     );
     assert!((density_of_count(63) - 1.0).abs() < 1e-6);
     assert_eq!(density_of_count(10_000), 1.0, "clamped");
+    assert_eq!(
+        density_of_count(64),
+        1.0,
+        "the plane's table of 64 values holds every other"
+    );
 }
 
 #[test]

@@ -54,11 +54,15 @@ impl GroundGrid {
 
     /// The cell (x, y) falls in.
     pub fn cell_of(&self, x_m: f64, y_m: f64) -> (i32, i32) {
-        // Float-to-int casts saturate, so far-out points land in the edge cells.
-        (
-            (x_m * self.cells_per_m).floor() as i32,
-            (y_m * self.cells_per_m).floor() as i32,
-        )
+        // Far-out points land in the edge cells.
+        let cell = |v: f64| {
+            super::voxel::floor_i32(v * self.cells_per_m).unwrap_or(if v > 0.0 {
+                i32::MAX
+            } else {
+                i32::MIN
+            })
+        };
+        (cell(x_m), cell(y_m))
     }
 
     /// Counts a new voxel's point (map frame) in its cell.
@@ -252,9 +256,10 @@ impl GroundRaster {
         let (max_i, max_j) = ((p.width - 1) as f64, (p.height - 1) as f64);
         let u = (x_m * self.cells_per_m - 0.5 - f64::from(p.x0)).clamp(0.0, max_i);
         let v = (y_m * self.cells_per_m - 0.5 - f64::from(p.y0)).clamp(0.0, max_j);
-        let (i, j) = (u.floor(), v.floor());
-        let (fx, fy) = (u - i, v - j);
-        let (i, j) = (i as usize, j as usize);
+        // u, v >= 0 (NaN clamps to NaN and casts to 0): truncation is the floor, without
+        // libm's `floor` call (no floor instruction on baseline x86_64).
+        let (i, j) = (u as usize, v as usize);
+        let (fx, fy) = (u - i as f64, v - j as f64);
         let (i1, j1) = ((i + 1).min(p.width - 1), (j + 1).min(p.height - 1));
         let at = |a: usize, b: usize| f64::from(p.z_m[b * p.width + a]);
         let z = (1.0 - fy) * ((1.0 - fx) * at(i, j) + fx * at(i1, j))

@@ -32,7 +32,7 @@ pub use bricks::VoxelIndex;
 pub use config::{GroundConfig, MapConfig, MapRoi};
 pub use ground::{GroundGrid, GroundRaster};
 pub use hash::{GridBuildHasher, GridHasher};
-pub use store::{CHUNK_POINTS, MapChanges, MapChunk};
+pub use store::{CHUNK_POINTS, MapChanges, MapChunk, VoxelStats};
 pub use voxel::{InsertStats, VoxelKey, VoxelMap};
 
 use crate::types::PointCloudError;

@@ -24,15 +24,25 @@ use std::ops::Range;
 /// 100k-point scan touches at most three chunks.
 pub const CHUNK_POINTS: usize = 65_536;
 
+/// What a voxel has seen: the part of a voxel that changes after it is written. The two sit
+/// side by side so that a point falling in a known voxel touches one cache line (`repr(C)`: a
+/// renderer may upload it as an 8-byte-stride vertex attribute).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C)]
+pub struct VoxelStats {
+    /// The max intensity of all points that fell in the voxel (rises; see [`MapChanges`]).
+    pub max_intensity: f32,
+    /// How many points fell in the voxel, over all scans (not versioned).
+    pub hits: u32,
+}
+
 /// One chunk of the store: up to [`CHUNK_POINTS`] voxels, struct of arrays.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct MapChunk {
     /// The representative (first) point of each voxel, map frame. Never changes once written.
     pub positions_m: Vec<[f32; 3]>,
-    /// The max intensity of all points that fell in the voxel (rises; see [`MapChanges`]).
-    pub max_intensity: Vec<f32>,
-    /// How many points fell in the voxel, over all scans (not versioned).
-    pub hits: Vec<u32>,
+    /// Max intensity and hit count of each voxel.
+    pub stats: Vec<VoxelStats>,
 }
 
 /// What changed in a map between two versions (see the module doc for the contract).
@@ -118,15 +128,16 @@ impl PointStore {
         if self.len.is_multiple_of(CHUNK_POINTS) {
             self.chunks.push(MapChunk {
                 positions_m: Vec::with_capacity(CHUNK_POINTS),
-                max_intensity: Vec::with_capacity(CHUNK_POINTS),
-                hits: Vec::with_capacity(CHUNK_POINTS),
+                stats: Vec::with_capacity(CHUNK_POINTS),
             });
         }
         let index = self.len as u32;
         if let Some(chunk) = self.chunks.last_mut() {
             chunk.positions_m.push(point_in_map);
-            chunk.max_intensity.push(intensity);
-            chunk.hits.push(1);
+            chunk.stats.push(VoxelStats {
+                max_intensity: intensity,
+                hits: 1,
+            });
         }
         self.len += 1;
         index
@@ -140,16 +151,16 @@ impl PointStore {
         let Some(chunk) = self.chunks.get_mut(c) else {
             return false;
         };
-        if let Some(h) = chunk.hits.get_mut(k) {
-            *h = h.saturating_add(1);
-        }
-        match chunk.max_intensity.get_mut(k) {
-            Some(m) if intensity > *m => {
-                *m = intensity;
-                self.raised_log.push(index);
-                true
-            }
-            _ => false,
+        let Some(stats) = chunk.stats.get_mut(k) else {
+            return false;
+        };
+        stats.hits = stats.hits.saturating_add(1);
+        if intensity > stats.max_intensity {
+            stats.max_intensity = intensity;
+            self.raised_log.push(index);
+            true
+        } else {
+            false
         }
     }
 
@@ -192,10 +203,7 @@ impl PointStore {
     pub(crate) fn get(&self, index: usize) -> Option<([f32; 3], f32, u32)> {
         let chunk = self.chunks.get(index / CHUNK_POINTS)?;
         let k = index % CHUNK_POINTS;
-        Some((
-            *chunk.positions_m.get(k)?,
-            *chunk.max_intensity.get(k)?,
-            *chunk.hits.get(k)?,
-        ))
+        let stats = chunk.stats.get(k)?;
+        Some((*chunk.positions_m.get(k)?, stats.max_intensity, stats.hits))
     }
 }

@@ -326,3 +326,35 @@ fn inserting_a_real_100k_point_scan_is_cheap() {
         "standing still, scans overlap"
     );
 }
+
+#[test]
+fn the_fast_floor_agrees_with_f64_floor_and_refuses_what_i32_cannot_hold() {
+    use super::voxel::floor_i32;
+    for v in [
+        0.0,
+        -0.0,
+        0.5,
+        -0.5,
+        1.0,
+        -1.0,
+        -1e-12,
+        2.999_999,
+        -2.000_001,
+        123_456.7,
+        -123_456.7,
+        2_147_483_647.5,
+        -2_147_483_648.0,
+        -2_147_483_647.5,
+    ] {
+        assert_eq!(floor_i32(v), Some(v.floor() as i32), "{v}");
+    }
+    for v in [
+        2_147_483_648.0,
+        -2_147_483_648.5,
+        f64::NAN,
+        f64::INFINITY,
+        -1e300,
+    ] {
+        assert_eq!(floor_i32(v), None, "{v}");
+    }
+}

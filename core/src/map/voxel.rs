@@ -43,6 +43,22 @@ impl InsertStats {
     }
 }
 
+/// `floor(v)` as an `i32`; None for NaN or a value beyond `i32`.
+///
+/// Not `f64::floor`: the baseline x86_64 target has no floor instruction (SSE4.1's `roundsd`),
+/// so `floor` is a libm call, three per point here; truncation plus a correction is two
+/// instructions.
+#[inline]
+pub(crate) fn floor_i32(v: f64) -> Option<i32> {
+    // Also false for NaN.
+    if !(-2_147_483_648.0..2_147_483_648.0).contains(&v) {
+        return None;
+    }
+    // Truncates towards zero; exact in this range.
+    let t = v as i64;
+    Some((t - i64::from(t as f64 > v)) as i32)
+}
+
 /// A registered 3D map that grows from registered scans (see the module doc of `map`).
 #[derive(Debug, Clone)]
 pub struct VoxelMap {
@@ -83,11 +99,7 @@ impl VoxelMap {
     #[inline]
     pub fn voxel_of(&self, point_in_map: &[f32; 3]) -> Option<VoxelKey> {
         let s = self.voxels_per_m;
-        let index = |v: f32| {
-            let k = (f64::from(v) * s).floor();
-            // Also false for NaN.
-            (k >= f64::from(i32::MIN) && k <= f64::from(i32::MAX)).then_some(k as i32)
-        };
+        let index = |v: f32| floor_i32(f64::from(v) * s);
         Some(VoxelKey {
             x: index(point_in_map[0])?,
             y: index(point_in_map[1])?,
