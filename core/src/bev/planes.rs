@@ -261,8 +261,9 @@ impl Bev {
         ground.raster(g.min_x_m, g.min_y_m, g.max_x_m(), g.max_y_m())
     }
 
-    /// Height above ground of pixel (col, row) (max z minus the ground at the pixel centre);
-    /// None where no point fell. With no ground estimate at all, the ground is taken as z = 0.
+    /// Height above ground of pixel (col, row) (max z minus the ground at the pixel centre,
+    /// negative for a point below the estimated ground); None where no point fell. With no
+    /// ground estimate at all, the ground is taken as z = 0.
     pub fn height_m(&self, col: u32, row: u32, ground: &GroundGrid) -> Option<f32> {
         let z = self.max_z_m(col, row)?;
         let (x, y) = self.grid.map_from_pixel(col, row);

@@ -66,6 +66,19 @@ fn density_follows_complex_yolo() {
 }
 
 #[test]
+fn config_reads_from_partial_toml_with_defaults() {
+    let c: BevConfig = toml::from_str("resolution_m = 0.1\n[region]\nsize_x_m = 50.0\n").unwrap();
+    assert_eq!(c.resolution_m, 0.1);
+    assert_eq!((c.region.size_x_m, c.region.size_y_m), (50.0, 30.0));
+    assert_eq!(c.scale, BevScale::default());
+    let g = c.grid().unwrap();
+    assert_eq!((g.width_px, g.height_px), (500, 300));
+    assert_eq!((g.min_x_m, g.min_y_m), (-25.0, -15.0));
+    let back: BevConfig = toml::from_str(&toml::to_string(&c).unwrap()).unwrap();
+    assert_eq!(back, c);
+}
+
+#[test]
 fn pixel_centres_map_back_to_their_pixel_everywhere_including_edges_and_negative_coordinates() {
     let g = BevGrid::centered(-7.3, -2.1, 3.0, 2.0, 0.05).unwrap();
     assert_eq!((g.width_px, g.height_px), (60, 40));

@@ -7,7 +7,8 @@
 //! [`GroundGrid`]. Its settings are [`MapConfig`].
 //!
 //! Does not own registration (scans come registered, from LIO-SAM's `cloud_registered_raw` or
-//! from `odometry`), the bird's-eye view (`bev`), drawing, or the 2D occupancy grid.
+//! from `odometry`), the bird's-eye view (`bev`) or drawing. The 2D occupancy grid and the map
+//! from 3D by height band, which DESIGN.md also puts in `map`, are not written yet.
 //!
 //! Why one point per voxel, and which: a robot that stands still for a 10 s scanning motion sends
 //! 100 scans of the same surfaces; the map must not grow with dwell time, and a renderer must not
