@@ -7,13 +7,19 @@
 //! - [`types`]: time, poses, point clouds, twists, laser scans, occupancy grids, images.
 //! - [`io`]: recordings in (MCAP with ROS 2 CDR or ROS 1 messages, ROS 1 `.bag`) and out
 //!   (sitescan's own MCAP), message decoding, topic roles.
+//! - [`map`]: the registered 3D map (voxel hash, ROI crop, chunked store with versions) and
+//!   its ground height estimate.
+//! - [`bev`]: bird's-eye-view projection of the map: height, density and intensity planes,
+//!   pixel <-> map transforms, images.
 //! - [`detect`]: the detection types and the `Detector` trait; non-maximum suppression.
 //! - [`scaffold`]: the scaffold registry, scan distance (seed 0, Eq. 1), scaffold point extraction.
 //! - [`metrics`]: detection precision, recall and F1 at IoU; which truths count as visible.
 //! - [`sim`]: simulated construction sites, sensors, robots and their ground truth.
 
+pub mod bev;
 pub mod detect;
 pub mod io;
+pub mod map;
 pub mod metrics;
 pub mod scaffold;
 pub mod sim;
