@@ -10,13 +10,14 @@ use std::time::Instant;
 
 use nalgebra::{Point2, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
+use sitescan_core::sim::fan::{Fan, FanScratch};
 use sitescan_core::sim::lidar::ColumnBlock;
 use sitescan_core::sim::survey::{FreeGrid, survey_route, survey_stops};
 use sitescan_core::sim::{
     ColumnRunner, RobotKind, RobotParams, Sequential, SimConfig, SimEvent, Simulation, Site,
     SiteConfig, Terrain,
 };
-use sitescan_core::sim::{LidarSweep, Os1Config, Os1Lidar};
+use sitescan_core::sim::{LidarSweep, Os1Config, Os1Lidar, RayCaster};
 use sitescan_core::types::{Pose3, RobotCommand, Time};
 
 struct Parallel;
@@ -83,6 +84,83 @@ fn sensor_alone(site: &Site, sweeps: usize) -> (f64, Option<f64>, u64) {
     (wall.elapsed().as_secs_f64(), cpu, returns)
 }
 
+/// Casting alone (no noise, no sensor model) from the same poses as [`sensor_alone`], one ray at
+/// a time and one column at a time: (CPU or wall s per ray, per column).
+fn casting_alone(site: &Site, sweeps: usize) -> (f64, f64) {
+    let path = route(site);
+    let beams: Vec<(f64, f64)> = (0..128)
+        .map(|ring| {
+            let (s, c) = (22.5 - 45.0 * ring as f64 / 127.0_f64)
+                .to_radians()
+                .sin_cos();
+            (c, s)
+        })
+        .collect();
+    let fans: Vec<(nalgebra::Point3<f64>, Vector3<f64>, Vector3<f64>)> = (0..sweeps)
+        .flat_map(|k| {
+            let i = ((k * path.len().max(1)) / sweeps.max(1)).min(path.len() - 1);
+            let p = path[i];
+            let z = site.world.ground_height_m(p.x, p.y) + 0.6;
+            let tilt = UnitQuaternion::from_euler_angles(0.0, 3f64.to_radians(), 0.0);
+            (0..1024).map(move |col| {
+                let az = col as f64 * std::f64::consts::TAU / 1024.0;
+                let horizontal = tilt * Vector3::new(az.cos(), az.sin(), 0.0);
+                (
+                    nalgebra::Point3::new(p.x, p.y, z),
+                    horizontal,
+                    tilt * Vector3::z(),
+                )
+            })
+        })
+        .collect();
+    let clock = || thread_cpu_s().unwrap_or_else(|| wall_s());
+    let mut scratch = FanScratch::default();
+    let mut hits = 0usize;
+    let t0 = clock();
+    for (origin, horizontal, up) in &fans {
+        let fan = Fan {
+            origin: *origin,
+            horizontal: *horizontal,
+            up: *up,
+            beams: &beams,
+            max_range_m: 120.0,
+        };
+        scratch.set_directions(&fan);
+        for b in 0..beams.len() {
+            hits += site
+                .world
+                .cast_ray(origin, &scratch.dir(b), 120.0)
+                .is_some() as usize;
+        }
+    }
+    let t1 = clock();
+    for (origin, horizontal, up) in &fans {
+        let fan = Fan {
+            origin: *origin,
+            horizontal: *horizontal,
+            up: *up,
+            beams: &beams,
+            max_range_m: 120.0,
+        };
+        site.world.prepare_fan(&fan, &mut scratch);
+        for b in 0..beams.len() {
+            hits += site
+                .world
+                .cast_fan_beam(&fan, &scratch, b, 0.0, 120.0)
+                .is_some() as usize;
+        }
+    }
+    let t2 = clock();
+    std::hint::black_box(hits);
+    (t1 - t0, t2 - t1)
+}
+
+/// Seconds since the first call (a fallback clock where there is no thread CPU clock).
+fn wall_s() -> f64 {
+    static START: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    START.get_or_init(Instant::now).elapsed().as_secs_f64()
+}
+
 fn run(site: &Site, seconds: f64, runner: &dyn ColumnRunner) -> (f64, Option<f64>, u64, u64) {
     let mut sim = Simulation::new(site, SimConfig::new(RobotKind::Dog, 0));
     sim.command(&RobotCommand::FollowWaypoints {
@@ -129,6 +207,13 @@ fn main() {
         per(wall_s),
         cpu_s.map_or("unknown".to_string(), |c| format!("{c:.2} s: {}", per(c))),
         100.0 * returns as f64 / rays
+    );
+    let (per_ray_s, per_column_s) = casting_alone(&site, sweeps);
+    println!(
+        "casting alone, 1 thread, CPU time: one ray at a time {}; one column at a time {} ({:.2}x)",
+        per(per_ray_s),
+        per(per_column_s),
+        per_ray_s / per_column_s.max(1e-9)
     );
     for (name, runner, threads) in [
         ("1 thread", &Sequential as &dyn ColumnRunner, 1),
