@@ -122,22 +122,28 @@ impl FanScratch {
                 .iter()
                 .map(|&(c, s)| fan.horizontal * c + fan.up * s),
         );
-        let slope = |b: u32| {
-            let (c, s) = fan.beams[b as usize];
-            s / c
-        };
+        // Slopes in beam order first, then the order by rising slope (an OS1 column comes
+        // top ring first: reversed, no sort needed).
+        self.slopes.clear();
+        self.slopes.extend(fan.beams.iter().map(|&(c, s)| s / c));
         self.order.clear();
         self.order.extend(0..n as u32);
-        let rising = self.order.windows(2).all(|w| slope(w[0]) <= slope(w[1]));
-        let falling = self.order.windows(2).all(|w| slope(w[0]) >= slope(w[1]));
-        if falling && !rising {
-            self.order.reverse();
-        } else if !rising {
-            self.order
-                .sort_by(|&x, &y| slope(x).total_cmp(&slope(y)).then(x.cmp(&y)));
+        let rising = self.slopes.windows(2).all(|w| w[0] <= w[1]);
+        if !rising {
+            if self.slopes.windows(2).all(|w| w[0] >= w[1]) {
+                self.order.reverse();
+            } else {
+                let slopes = &self.slopes;
+                self.order.sort_by(|&x, &y| {
+                    slopes[x as usize]
+                        .total_cmp(&slopes[y as usize])
+                        .then(x.cmp(&y))
+                });
+            }
+            let by_beam = std::mem::take(&mut self.slopes);
+            self.slopes
+                .extend(self.order.iter().map(|&b| by_beam[b as usize]));
         }
-        self.slopes.clear();
-        self.slopes.extend(self.order.iter().map(|&b| slope(b)));
         self.rank.clear();
         self.rank.resize(n, 0);
         for (r, &b) in self.order.iter().enumerate() {
