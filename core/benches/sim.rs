@@ -113,7 +113,7 @@ fn casting_alone(site: &Site, sweeps: usize) -> (f64, f64) {
             })
         })
         .collect();
-    let clock = || thread_cpu_s().unwrap_or_else(|| wall_s());
+    let clock = || thread_cpu_s().unwrap_or_else(wall_s);
     let mut scratch = FanScratch::default();
     let mut hits = 0usize;
     let t0 = clock();
