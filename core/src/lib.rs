@@ -13,6 +13,9 @@
 //!   pixel <-> map transforms, images.
 //! - [`detect`]: the detection types and the `Detector` trait; non-maximum suppression.
 //! - [`scaffold`]: the scaffold registry, scan distance (seed 0, Eq. 1), scaffold point extraction.
+//! - [`plan`]: planning on the robot's own map: traversability grid with clearance, A* with a
+//!   clearance cost, smoothing, replan checks, tour order (2-opt over nearest-first), scan
+//!   viewpoints (seed 0, Eq. 1, several per long or tall scaffold).
 //! - [`metrics`]: detection precision, recall and F1 at IoU; which truths count as visible.
 //! - [`sim`]: simulated construction sites, sensors, robots and their ground truth.
 
@@ -21,6 +24,7 @@ pub mod detect;
 pub mod io;
 pub mod map;
 pub mod metrics;
+pub mod plan;
 pub mod scaffold;
 pub mod sim;
 pub mod types;

@@ -1,0 +1,158 @@
+//! Scan viewpoints: both long faces at Eq. 1 distance, a wall on one side, towers, clutter.
+
+use super::*;
+use crate::plan::{Face, ScanPointParams, scan_points};
+use crate::scaffold::{Scaffold, ScanDistanceParams, Status, scan_distance_m};
+use crate::types::{Footprint, Time};
+
+fn scaffold(id: u32, footprint: Footprint, height_m: f64) -> Scaffold {
+    Scaffold {
+        id,
+        footprint,
+        height_m,
+        status: Status::Approved,
+        observations: 1,
+        first_seen: Time::from_ns(0),
+        last_seen: Time::from_ns(0),
+        score: 1.0,
+    }
+}
+
+/// The standards of a scaffold: posts every 2 m along both long sides, `height_m` tall.
+fn standards(f: &Footprint, height_m: f32) -> Vec<[f32; 3]> {
+    let mut out = Vec::new();
+    let n = (f.length_m / 2.0).round() as i32;
+    for i in 0..=n {
+        for side in [-1.0, 1.0] {
+            let u = -0.5 * f.length_m + f.length_m * f64::from(i) / f64::from(n);
+            let v = side * 0.5 * f.depth_m;
+            let (c, s) = (f.yaw_rad.cos(), f.yaw_rad.sin());
+            let (x, y) = (f.center_x_m + c * u - s * v, f.center_y_m + s * u + c * v);
+            out.extend(post(x as f32, y as f32, 0.05, height_m));
+        }
+    }
+    out
+}
+
+#[test]
+fn a_long_scaffold_gets_viewpoints_on_both_faces_at_the_eq1_distance() {
+    let f = Footprint {
+        center_x_m: 0.0,
+        center_y_m: 0.0,
+        length_m: 20.0,
+        depth_m: 2.0,
+        yaw_rad: 0.0,
+    };
+    let mut pts = ground(-20.0, -15.0, 20.0, 15.0);
+    pts.extend(standards(&f, 8.0));
+    let robot = (-15.0, 12.0);
+    let grid = grid_of(&map_of(&pts), robot);
+    let reach = grid.reachable_from(p(robot));
+    let plan = scan_points(
+        &[scaffold(1, f, 8.0)],
+        &grid,
+        &reach,
+        &ScanPointParams::default(),
+    )
+    .unwrap();
+    let d = scan_distance_m(8.0, &ScanDistanceParams::default()).unwrap();
+    assert!((d - 8.73).abs() < 0.01, "Eq. 1: 8 / tan 42.5 deg = {d}");
+    assert!(plan.uncovered.is_empty(), "{:?}", plan.uncovered);
+    for face in [Face::Left, Face::Right] {
+        let views: Vec<_> = plan.viewpoints.iter().filter(|v| v.face == face).collect();
+        assert!(
+            views.len() >= 2,
+            "a 20 m face needs more than one view: {views:?}"
+        );
+        for v in &views {
+            let off_face = v.position_in_map.y.abs() - 1.0;
+            assert!((off_face - d).abs() < 1e-6, "{v:?}");
+            assert!((v.distance_m - d).abs() < 1e-9);
+            // Facing the scaffold: towards -y from the left face, +y from the right.
+            let toward = if face == Face::Left { -1.0 } else { 1.0 };
+            assert!(v.yaw_rad.sin() * toward > 0.8, "{v:?}");
+        }
+        // Consecutive views' coverage (half width d tan 45 deg) overlaps and spans the face.
+        let mut xs: Vec<f64> = views.iter().map(|v| v.position_in_map.x).collect();
+        xs.sort_by(f64::total_cmp);
+        assert!(xs[0] - d <= -10.0 && xs[xs.len() - 1] + d >= 10.0);
+        assert!(xs.windows(2).all(|w| w[1] - w[0] < 2.0 * d));
+    }
+}
+
+#[test]
+fn the_building_side_of_a_scaffold_against_a_wall_is_reported_uncovered() {
+    // A facade at y = -1.5 with the site in front of it (y > -1.5) and nothing seen behind.
+    let f = Footprint {
+        center_x_m: 0.0,
+        center_y_m: 0.0,
+        length_m: 12.0,
+        depth_m: 1.5,
+        yaw_rad: 0.0,
+    };
+    let mut pts = ground(-15.0, -1.5, 15.0, 15.0);
+    pts.extend(wall(-15.0, -1.5, 15.0, -1.5, 10.0));
+    pts.extend(standards(&f, 6.0));
+    // A container right where the first left view would stand.
+    let d = scan_distance_m(6.0, &ScanDistanceParams::default()).unwrap();
+    let nominal_y = 0.75 + d;
+    pts.extend(post(-3.0, nominal_y as f32, 1.0, 2.5));
+    pts.extend(post(3.0, nominal_y as f32, 1.0, 2.5));
+    let robot = (-12.0, 12.0);
+    let grid = grid_of(&map_of(&pts), robot);
+    let reach = grid.reachable_from(p(robot));
+    let plan = scan_points(
+        &[scaffold(7, f, 6.0)],
+        &grid,
+        &reach,
+        &ScanPointParams::default(),
+    )
+    .unwrap();
+    assert!(
+        plan.viewpoints.iter().all(|v| v.face == Face::Left),
+        "{:?}",
+        plan.viewpoints
+    );
+    assert!(!plan.viewpoints.is_empty());
+    assert!(plan.uncovered.iter().all(|u| u.face == Face::Right));
+    assert_eq!(plan.not_fully_covered(), vec![7]);
+    for v in &plan.viewpoints {
+        let c = grid.cell_of(v.position_in_map).unwrap();
+        assert!(
+            grid.is_traversable(c) && reach[c],
+            "viewpoint in an obstacle: {v:?}"
+        );
+        assert!(f64::from(grid.clearance_m(c)) >= grid.params().robot_radius_m);
+        assert!(v.distance_m >= d - 1e-9, "never closer than Eq. 1");
+    }
+}
+
+#[test]
+fn a_3_m_tower_gets_one_to_four_viewpoints_and_rejected_or_scanned_ones_none() {
+    let f = Footprint {
+        center_x_m: 0.0,
+        center_y_m: 0.0,
+        length_m: 3.0,
+        depth_m: 3.0,
+        yaw_rad: 0.6,
+    };
+    let mut pts = ground(-10.0, -10.0, 10.0, 10.0);
+    pts.extend(standards(&f, 3.0));
+    let robot = (-8.0, -8.0);
+    let grid = grid_of(&map_of(&pts), robot);
+    let reach = grid.reachable_from(p(robot));
+    let params = ScanPointParams::default();
+    let plan = scan_points(&[scaffold(2, f, 3.0)], &grid, &reach, &params).unwrap();
+    assert!(
+        (1..=4).contains(&plan.viewpoints.len()),
+        "{:?}",
+        plan.viewpoints
+    );
+    assert!(plan.uncovered.is_empty());
+    let mut rejected = scaffold(3, f, 3.0);
+    rejected.status = Status::Rejected;
+    let mut scanned = scaffold(4, f, 3.0);
+    scanned.status = Status::Scanned;
+    let none = scan_points(&[rejected, scanned], &grid, &reach, &params).unwrap();
+    assert!(none.viewpoints.is_empty() && none.uncovered.is_empty());
+}
