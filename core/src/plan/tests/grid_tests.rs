@@ -94,6 +94,27 @@ fn rebuild_of_a_60_m_site_is_fast() {
     let t = Instant::now();
     let path = crate::plan::astar(&field, p((-28.0, -28.0)), p((28.0, 28.0))).unwrap();
     let astar_s = t.elapsed().as_secs_f64();
+    let points: Vec<_> = (0..20)
+        .map(|k| {
+            p((
+                -27.0 + 2.8 * f64::from(k),
+                if k % 2 == 0 { 27.0 } else { -27.0 },
+            ))
+        })
+        .collect();
+    let t = Instant::now();
+    let matrix = crate::plan::distance_matrix(&field, p((0.0, -28.0)), &points).unwrap();
+    let matrix_s = t.elapsed().as_secs_f64();
+    let (greedy, tour) = (
+        crate::plan::nearest_first(&matrix),
+        crate::plan::plan_tour(&matrix),
+    );
+    println!(
+        "distance matrix 21 x 21 {:.1} ms; tour {:.1} m vs nearest-first {:.1} m",
+        matrix_s * 1e3,
+        tour.length_m,
+        greedy.length_m
+    );
     println!(
         "grid {} x {} cells from {} map points: build {:.1} ms; A* corner to corner {:.1} ms ({:.1} m)",
         grid.cols(),
@@ -104,4 +125,43 @@ fn rebuild_of_a_60_m_site_is_fast() {
         path.length_m
     );
     assert!(grid.cols() >= 600 && grid.rows() >= 600);
+}
+
+/// On the simulator's registered OS1-128 scans (sparse ground, noise), the ground around the
+/// standing dog is seen and free, and the grid counts what it made of the site.
+#[test]
+fn the_dogs_own_first_scans_give_free_ground_around_it() {
+    let (_site, scans) = crate::map::testscans::sim_scans(3, 10, 0.0);
+    let mut map = VoxelMap::new(MapConfig::default()).unwrap();
+    for s in &scans {
+        map.insert(s).unwrap();
+    }
+    let grid = TraversabilityGrid::build_in(
+        &map,
+        p((0.0, 0.0)),
+        p((-15.0, -15.0)),
+        p((15.0, 15.0)),
+        &TraversabilityParams::default(),
+    )
+    .unwrap();
+    let count = |k: CellClass| (0..grid.len()).filter(|&c| grid.class(c) == k).count();
+    let within = |r: f64| {
+        let cells: Vec<usize> = (0..grid.len())
+            .filter(|&c| (grid.center_in_map(c) - p((0.0, 0.0))).norm() <= r)
+            .collect();
+        cells.iter().filter(|&&c| grid.is_traversable(c)).count() as f64 / cells.len() as f64
+    };
+    let reach = grid.reachable_from(p((0.0, 0.0)));
+    println!(
+        "sim site 3, 10 sweeps standing: free {} obstacle {} step {} unknown {}; traversable within 3 m {:.2}, 8 m {:.2}; reachable {}",
+        count(CellClass::Free),
+        count(CellClass::Obstacle),
+        count(CellClass::Step),
+        count(CellClass::Unknown),
+        within(3.0),
+        within(8.0),
+        reach.iter().filter(|&&r| r).count()
+    );
+    assert!(grid.traversable_at(p((0.0, 0.0))));
+    assert!(within(3.0) > 0.9, "{}", within(3.0));
 }
