@@ -11,7 +11,8 @@
 //!   its ground height estimate.
 //! - [`bev`]: bird's-eye-view projection of the map: height, density and intensity planes,
 //!   pixel <-> map transforms, images.
-//! - [`detect`]: the detection types and the `Detector` trait; non-maximum suppression.
+//! - [`detect`]: the detection types and the `Detector` trait; non-maximum suppression; the YOLO
+//!   ONNX detector (`detect::yolo`, feature `yolo`, on by default).
 //! - [`scaffold`]: the scaffold registry, scan distance (seed 0, Eq. 1), scaffold point extraction.
 //! - [`metrics`]: detection precision, recall and F1 at IoU; which truths count as visible.
 //! - [`sim`]: simulated construction sites, sensors, robots and their ground truth.

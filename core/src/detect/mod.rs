@@ -3,10 +3,13 @@
 //! Owns [`Detection`] (an oriented ground footprint with a score), the [`Detector`] trait, the
 //! [`DetectInput`] contract (three BEV planes and their pixel <-> map geometry), and [`nms`].
 //! Does not own the BEV projection itself (`bev` fills a [`DetectInput`]; this module does not
-//! depend on it), any detector implementation, the registry that de-duplicates detections over
+//! depend on it), the detector implementations (the YOLO ONNX one is [`yolo`], behind the
+//! `yolo` feature), the registry that de-duplicates detections over
 //! time (`scaffold`), or their evaluation (`metrics`, whose IoU [`nms`] reuses).
 
 mod nms;
+#[cfg(feature = "yolo")]
+pub mod yolo;
 
 pub use nms::{nms, nms_indices};
 
