@@ -6,6 +6,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod eval_cmd;
 mod map_png;
 mod sim_cmd;
 
@@ -68,6 +69,11 @@ enum Command {
         #[arg(long)]
         print_config: bool,
     },
+    /// Evaluate against the simulator's ground truth.
+    Eval {
+        #[command(subcommand)]
+        what: EvalCommand,
+    },
     /// Render a recording's registered map to a PNG: top and oblique views, coloured by height.
     MapPng {
         file: PathBuf,
@@ -76,6 +82,28 @@ enum Command {
         /// Height of the picture in pixels (it is twice as wide).
         #[arg(long, default_value_t = 900)]
         size: usize,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum EvalCommand {
+    /// Scaffold detection on simulated sites: survey, map, BEV over the site's region, detect,
+    /// and match against the visible truth runs. Prints seed 0's Table 1 (P/R/F1 at IoU 0.5 on
+    /// axis-aligned boxes), F1 on oriented footprints, height and position errors.
+    Detect {
+        /// Site seeds A..B (B excluded) or one seed. Seeds from 10000 up are held out.
+        #[arg(long, value_parser = eval_cmd::parse_sites)]
+        sites: std::ops::Range<u64>,
+        /// `geometric` (the default, no model) or `onnx:PATH` (a YOLO model).
+        #[arg(long, default_value = "geometric")]
+        detector: eval_cmd::DetectorChoice,
+        /// Print JSON (keys documented in the README).
+        #[arg(long)]
+        json: bool,
+        /// Write each site's BEV with truth and detections drawn (and the geometric detector's
+        /// candidates as JSON) into this folder.
+        #[arg(long, value_name = "DIR")]
+        bev_dir: Option<PathBuf>,
     },
 }
 
@@ -100,6 +128,16 @@ fn main() -> ExitCode {
             check,
             roles,
         }) => info(&file, json, check, &roles),
+        Some(Command::Eval {
+            what:
+                EvalCommand::Detect {
+                    sites,
+                    detector,
+                    json,
+                    bev_dir,
+                },
+        }) => eval_cmd::evaluate(sites, &detector, bev_dir.as_deref())
+            .and_then(|report| eval_cmd::print_report(&report, json)),
         Some(Command::MapPng { file, out, size }) => {
             map_png::run(&file, &out, size).map(|n| println!("{}: {n} map voxels", out.display()))
         }

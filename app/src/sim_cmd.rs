@@ -15,7 +15,6 @@ use rayon::prelude::*;
 use serde_json::json;
 use sitescan_core::io::{CloudLayout, McapWriter, Message, RawCloud};
 use sitescan_core::sim::lidar::{ColumnBlock, LidarSweep};
-use sitescan_core::sim::survey::{FreeGrid, survey_route, survey_stops};
 use sitescan_core::sim::{
     ColumnRunner, DriftConfig, RobotKind, RobotParams, SimConfig, SimEvent, Simulation, Site,
     SiteConfig,
@@ -82,30 +81,7 @@ pub fn load_site(seed: Option<u64>, config: Option<&Path>) -> anyhow::Result<Sit
 
 /// The survey route of a site for a robot: every reachable stop, nearest first, and back.
 pub fn plan_survey(site: &Site, params: &RobotParams) -> (Vec<Point2<f64>>, usize, usize) {
-    let r = &site.truth.region;
-    let margin = nalgebra::Vector3::new(
-        params.body_half_extents_m.x + 0.25,
-        params.body_half_extents_m.y + 0.25,
-        params.body_half_extents_m.z,
-    );
-    let grid = FreeGrid::build(
-        &site.world,
-        |x, y| sitescan_core::sim::Terrain::ground_height_m(&site.world, x, y),
-        Point2::new(r.min_x_m, r.min_y_m),
-        Point2::new(r.max_x_m, r.max_y_m),
-        0.25,
-        margin,
-        params.body_height_m,
-    );
-    let start = Point2::new(site.truth.start.x_m, site.truth.start.y_m);
-    let stops = survey_stops(&site.truth);
-    let (mut route, unreachable) = survey_route(&grid, start, &stops);
-    if let Some(&last) = route.last()
-        && let Some(back) = grid.path(last, start)
-    {
-        route.extend(back.into_iter().skip(1));
-    }
-    (route, stops.len(), unreachable.len())
+    sitescan_core::sim::survey_scan::plan_survey_route(site, params)
 }
 
 fn pose_json(p: &Pose3) -> serde_json::Value {

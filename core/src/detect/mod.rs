@@ -3,9 +3,10 @@
 //! Owns [`Detection`] (an oriented ground footprint with a score), the [`Detector`] trait, the
 //! [`DetectInput`] contract (three BEV planes and their pixel <-> map geometry), and [`nms`].
 //! Does not own the BEV projection itself (`bev` fills a [`DetectInput`]; this module does not
-//! depend on it), any detector implementation, the registry that de-duplicates detections over
+//! depend on it), the detectors themselves (the geometric one in [`geometric`]), the registry that de-duplicates detections over
 //! time (`scaffold`), or their evaluation (`metrics`, whose IoU [`nms`] reuses).
 
+pub mod geometric;
 mod nms;
 
 pub use nms::{nms, nms_indices};

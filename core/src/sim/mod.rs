@@ -209,4 +209,5 @@ pub use lidar::{LidarSweep, Os1Config, Os1Lidar};
 pub use robot::{PoseTrack, RobotKind, RobotParams, RobotState, SimRobot, StepOutcome};
 pub mod run;
 pub mod survey;
+pub mod survey_scan;
 pub use run::{ColumnRunner, DriftConfig, SIM_EPOCH, Sequential, SimConfig, SimEvent, Simulation};

@@ -1,0 +1,232 @@
+//! The geometric scaffold detector: the default detector, no model file.
+//!
+//! Owns [`GeometricDetector`], its [`GeometricParams`] and the [`Candidate`]s it weighs. On the
+//! BEV's height plane it keeps the pixels above `min_height_m`, joins them into blobs
+//! (8-connected), peels every blob into straight arms no deeper than `max_depth_m` (an L or a
+//! corner wrap is two or three runs, as the ground truth counts them; `runs`), fits each arm its
+//! minimum-area rectangle (the yaw follows the structure) and keeps the arms that look like a
+//! scaffold run: as deep as one or two bays, long enough for a bay, tall (its top above
+//! `min_top_m`), and filled inside (decks, ledgers and transoms seen from below), where a
+//! container or a truck shows only its walls, its roof being above the sensor.
+//!
+//! Does not own the BEV (`bev`), suppression of overlapping detections (`nms`, which it calls)
+//! nor the registry (`scaffold`).
+
+mod runs;
+
+use super::{DetectError, DetectInput, Detection, DetectionClass, Detector, nms};
+use crate::metrics::IouKind;
+use crate::types::Footprint;
+
+pub use runs::{components, min_area_rect, peel_arms};
+
+/// The detector's few parameters; the defaults are what the tests and the evaluation use.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct GeometricParams {
+    /// A pixel is structure above this height above ground. 1.6 m: under a scaffold's first
+    /// lift (ledgers and deck at 1.9-2.1 m), so a run's standards join up; over people (and
+    /// most of their heads), material stacks and the ground's roughness.
+    pub min_height_m: f32,
+    /// A run's top (98th percentile of its pixel heights) is at least this. 3.8 m: scaffolds
+    /// stand 4 m or more; pipe racks (up to 3.6 m), trucks (3.2 m) and containers (2.6 m) less.
+    pub min_top_m: f32,
+    /// Depth across a run, metres. 0.5..3.3: one or two bays of 0.7-1.3 m plus tube ends and
+    /// covers; a wall (0.3 m), a fence or a hoarding's face is thinner, a building deeper.
+    pub depth_m: [f64; 2],
+    /// Least length of a run. 1.6 m: one bay (1.8 m) with a little missing at the ends.
+    pub min_length_m: f64,
+    /// Least share of the rectangle's pixels, away from its edges, that hold any point. 0.35: a
+    /// scaffold's decks and transoms fill it, a container or a vehicle is hollow in the BEV.
+    pub min_interior_fill: f64,
+    /// Least ratio of length to depth. 1.3: a run is longer than deep (a one-bay tower is
+    /// 1.8 m x 1.3 m at its squarest); a tree crown is round.
+    pub min_aspect: f64,
+    /// A blob deeper than `depth_m` both ways whose rectangle is at least this full is a
+    /// building (walls and what is seen through its windows), not an L. 0.5: an L or a corner
+    /// wrap fills well under half of its rectangle.
+    pub max_blob_fill: f64,
+}
+
+impl Default for GeometricParams {
+    fn default() -> Self {
+        Self {
+            min_height_m: 1.6,
+            min_top_m: 3.8,
+            depth_m: [0.5, 3.3],
+            min_length_m: 1.6,
+            min_interior_fill: 0.35,
+            min_aspect: 1.3,
+            max_blob_fill: 0.5,
+        }
+    }
+}
+
+/// Bin of the band search when peeling arms: two BEV pixels at the default 0.05 m.
+const PEEL_BIN_M: f64 = 0.1;
+/// At most this many arms per blob (a corner wrap has three).
+const MAX_ARMS: usize = 8;
+/// Blobs of fewer pixels are noise (0.25 m^2 at 0.05 m/px).
+const MIN_BLOB_PX: usize = 100;
+
+/// One straight arm and what the detector measured on it.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Candidate {
+    pub footprint: Footprint,
+    /// 98th percentile of the arm's pixel heights above ground.
+    pub top_m: f32,
+    /// Highest pixel of the arm.
+    pub max_height_m: f32,
+    /// Share of the pixels inside the rectangle (shrunk by a pixel row) that hold a point.
+    pub interior_fill: f64,
+    pub pixels: usize,
+    /// Whether it passed every test; `reason` says the first it failed.
+    pub accepted: bool,
+    pub reason: &'static str,
+}
+
+/// Finds scaffold runs in the BEV by their geometry (see the module doc).
+#[derive(Debug, Clone, Default)]
+pub struct GeometricDetector {
+    pub params: GeometricParams,
+}
+
+impl GeometricDetector {
+    pub fn new(params: GeometricParams) -> Self {
+        Self { params }
+    }
+
+    /// Every straight arm found, accepted or not, with its measurements.
+    pub fn candidates(&self, input: &DetectInput) -> Result<Vec<Candidate>, DetectError> {
+        input.validate()?;
+        let p = &self.params;
+        let (w, r) = (input.width, input.resolution_m);
+        let mask: Vec<bool> = input
+            .height_above_ground_m
+            .iter()
+            .map(|&h| h >= p.min_height_m)
+            .collect();
+        let mut out = Vec::new();
+        for blob in runs::components(&mask, w) {
+            if blob.len() < MIN_BLOB_PX {
+                continue;
+            }
+            let centre = |i: usize| input.pixel_center_m(i % w, i / w);
+            let pts: Vec<(f64, f64)> = blob.iter().map(|&i| centre(i)).collect();
+            if let Some(rect) = runs::min_area_rect(&pts, 0.5 * r) {
+                let fill = pts.len() as f64 * r * r / rect.area_m2().max(1e-9);
+                if rect.depth_m > p.depth_m[1] && fill >= p.max_blob_fill {
+                    continue;
+                }
+            }
+            for arm in runs::peel_arms(&pts, p.depth_m[1], PEEL_BIN_M, MAX_ARMS) {
+                let arm_pts: Vec<(f64, f64)> = arm.iter().map(|&k| pts[k]).collect();
+                let Some(footprint) = runs::min_area_rect(&arm_pts, 0.5 * r) else {
+                    continue;
+                };
+                let mut heights: Vec<f32> = arm
+                    .iter()
+                    .map(|&k| input.height_above_ground_m[blob[k]])
+                    .collect();
+                heights.sort_by(f32::total_cmp);
+                let top_m = heights[((heights.len() - 1) as f64 * 0.98) as usize];
+                let max_height_m = heights.last().copied().unwrap_or(0.0);
+                let interior_fill = interior_fill(input, &footprint);
+                let mut c = Candidate {
+                    footprint,
+                    top_m,
+                    max_height_m,
+                    interior_fill,
+                    pixels: arm.len(),
+                    accepted: false,
+                    reason: "",
+                };
+                c.reason = self.verdict(&c);
+                c.accepted = c.reason == "scaffold";
+                out.push(c);
+            }
+        }
+        Ok(out)
+    }
+
+    /// "scaffold", or the first test the candidate fails.
+    fn verdict(&self, c: &Candidate) -> &'static str {
+        let p = &self.params;
+        let f = &c.footprint;
+        if f.depth_m < p.depth_m[0] {
+            "thinner than a bay (wall, fence, hoarding)"
+        } else if f.depth_m > p.depth_m[1] {
+            "deeper than two bays"
+        } else if f.length_m < p.min_length_m {
+            "shorter than a bay"
+        } else if f.length_m < p.min_aspect * f.depth_m {
+            "round (a tree crown)"
+        } else if c.top_m < p.min_top_m {
+            "too low"
+        } else if c.interior_fill < p.min_interior_fill {
+            "hollow"
+        } else {
+            "scaffold"
+        }
+    }
+}
+
+/// Share of the pixels whose centre lies inside `f` shrunk by one pixel that hold a point.
+fn interior_fill(input: &DetectInput, f: &Footprint) -> f64 {
+    let r = input.resolution_m;
+    let inner = Footprint {
+        length_m: (f.length_m - 2.0 * r).max(r),
+        depth_m: (f.depth_m - 2.0 * r).max(r),
+        ..*f
+    };
+    let (x0, y0, x1, y1) = inner.aabb();
+    let (Some((c0, r0)), Some((c1, r1))) = (
+        input.pixel_of(x0.max(input.left_x_m), y1.min(input.top_y_m - 1e-9)),
+        input.pixel_of(
+            x1.min(input.left_x_m + input.width as f64 * r - 1e-9),
+            y0.max(input.top_y_m - input.height as f64 * r),
+        ),
+    ) else {
+        return 0.0;
+    };
+    let (mut inside, mut filled) = (0usize, 0usize);
+    for row in r0..=r1 {
+        for col in c0..=c1 {
+            let (x, y) = input.pixel_center_m(col, row);
+            if inner.contains(x, y, 0.0) {
+                inside += 1;
+                if input.density[row * input.width + col] > 0.0 {
+                    filled += 1;
+                }
+            }
+        }
+    }
+    if inside == 0 {
+        0.0
+    } else {
+        filled as f64 / inside as f64
+    }
+}
+
+impl Detector for GeometricDetector {
+    fn detect(&mut self, input: &DetectInput) -> Result<Vec<Detection>, DetectError> {
+        let p = &self.params;
+        let detections: Vec<Detection> = self
+            .candidates(input)?
+            .into_iter()
+            .filter(|c| c.accepted)
+            .map(|c| {
+                // Surer the taller above the threshold and the fuller inside.
+                let tall = ((c.top_m - p.min_top_m) / 4.0).clamp(0.0, 1.0);
+                let score = 0.5 + 0.25 * tall + 0.25 * c.interior_fill.clamp(0.0, 1.0) as f32;
+                Detection {
+                    footprint: c.footprint,
+                    score,
+                    class: DetectionClass::Scaffold,
+                    height_m: Some(f64::from(c.max_height_m)),
+                }
+            })
+            .collect();
+        Ok(nms(&detections, 0.5, IouKind::Oriented))
+    }
+}
