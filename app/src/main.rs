@@ -6,6 +6,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod dataset_cmd;
 mod eval_cmd;
 mod map_png;
 mod sim_cmd;
@@ -41,7 +42,10 @@ enum Command {
     },
     /// Simulate a robot walking a survey route through a generated construction site and write
     /// the run as a ROS 2 MCAP laid out like a real robot's, with the ground truth beside it.
+    #[command(subcommand_negates_reqs = true, args_conflicts_with_subcommands = true)]
     Sim {
+        #[command(subcommand)]
+        what: Option<SimCommand>,
         /// Site seed (seeds from 10000 up are kept for evaluation). Without it: the built-in demo site.
         #[arg(long = "site")]
         seed: Option<u64>,
@@ -82,6 +86,24 @@ enum Command {
         /// Height of the picture in pixels (it is twice as wide).
         #[arg(long, default_value_t = 900)]
         size: usize,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum SimCommand {
+    /// BEV training images (PNG, R = height, G = density, B = intensity; the whole region of
+    /// interest max-pooled to SIZE x SIZE) and YOLO labels of the visible scaffold runs, in the
+    /// ultralytics layout (images/{train,val}, labels/{train,val}, data.yaml).
+    Dataset {
+        /// Site seeds A..B (B excluded) or one seed; every fifth (seed % 5 == 0) goes to val.
+        #[arg(long, value_parser = eval_cmd::parse_sites)]
+        sites: std::ops::Range<u64>,
+        /// The dataset folder (created).
+        #[arg(long)]
+        out: PathBuf,
+        /// Image side in pixels.
+        #[arg(long, default_value_t = 640)]
+        size: u32,
     },
 }
 
@@ -142,6 +164,14 @@ fn main() -> ExitCode {
             map_png::run(&file, &out, size).map(|n| println!("{}: {n} map voxels", out.display()))
         }
         Some(Command::Sim {
+            what: Some(SimCommand::Dataset { sites, out, size }),
+            ..
+        }) => dataset_cmd::run(sites, &out, size).and_then(|summary| {
+            println!("{}", serde_json::to_string_pretty(&summary)?);
+            Ok(())
+        }),
+        Some(Command::Sim {
+            what: None,
             seed,
             config,
             robot,

@@ -31,13 +31,14 @@ pub struct GeometricParams {
     /// A run's top (98th percentile of its pixel heights) is at least this. 3.8 m: scaffolds
     /// stand 4 m or more; pipe racks (up to 3.6 m), trucks (3.2 m) and containers (2.6 m) less.
     pub min_top_m: f32,
-    /// Depth across a run, metres. 0.5..3.3: one or two bays of 0.7-1.3 m plus tube ends and
+    /// Depth across a run, metres. 0.6..3.3: one or two bays of 0.7-1.3 m plus tube ends and
     /// covers; a wall (0.3 m), a fence or a hoarding's face is thinner, a building deeper.
     pub depth_m: [f64; 2],
     /// Least length of a run. 1.6 m: one bay (1.8 m) with a little missing at the ends.
     pub min_length_m: f64,
-    /// Least share of the rectangle's pixels, away from its edges, that hold any point. 0.35: a
-    /// scaffold's decks and transoms fill it, a container or a vehicle is hollow in the BEV.
+    /// Least share of the rectangle's pixels, away from its edges, that hold any point. 0.7: a
+    /// scaffold's decks and transoms fill it; a container or a vehicle is hollow in the BEV, and
+    /// what is seen of a building's rooms through its windows is patchy.
     pub min_interior_fill: f64,
     /// Least ratio of length to depth. 1.3: a run is longer than deep (a one-bay tower is
     /// 1.8 m x 1.3 m at its squarest); a tree crown is round.
@@ -53,9 +54,9 @@ impl Default for GeometricParams {
         Self {
             min_height_m: 1.6,
             min_top_m: 3.8,
-            depth_m: [0.5, 3.3],
+            depth_m: [0.6, 3.3],
             min_length_m: 1.6,
-            min_interior_fill: 0.35,
+            min_interior_fill: 0.7,
             min_aspect: 1.3,
             max_blob_fill: 0.5,
         }
@@ -228,5 +229,149 @@ impl Detector for GeometricDetector {
             })
             .collect();
         Ok(nms(&detections, 0.5, IouKind::Oriented))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::types::Time;
+
+    /// A hand-made BEV of 40 m x 30 m at 0.05 m/px, map x in [-20, 20], y in [-15, 15].
+    struct Planes {
+        width: usize,
+        height: usize,
+        height_m: Vec<f32>,
+        density: Vec<f32>,
+    }
+
+    impl Planes {
+        fn new() -> Planes {
+            let (width, height) = (800, 600);
+            Planes {
+                width,
+                height,
+                height_m: vec![0.0; width * height],
+                density: vec![0.0; width * height],
+            }
+        }
+
+        fn input(&self) -> DetectInput<'_> {
+            DetectInput {
+                stamp: Time::ZERO,
+                width: self.width,
+                height: self.height,
+                resolution_m: 0.05,
+                left_x_m: -20.0,
+                top_y_m: 15.0,
+                height_above_ground_m: &self.height_m,
+                density: &self.density,
+                intensity: &self.density,
+            }
+        }
+
+        /// Empties every pixel whose centre is in `f`.
+        fn clear(&mut self, f: &Footprint) {
+            for row in 0..self.height {
+                for col in 0..self.width {
+                    let (x, y) = self.input().pixel_center_m(col, row);
+                    if f.contains(x, y, 0.0) {
+                        self.height_m[row * self.width + col] = 0.0;
+                        self.density[row * self.width + col] = 0.0;
+                    }
+                }
+            }
+        }
+
+        /// Raises every pixel whose centre is in `f` to `height_m` (and `density`).
+        fn paint(&mut self, f: &Footprint, height_m: f32, density: f32) {
+            for row in 0..self.height {
+                for col in 0..self.width {
+                    let (x, y) = self.input().pixel_center_m(col, row);
+                    if f.contains(x, y, 0.0) {
+                        let i = row * self.width + col;
+                        self.height_m[i] = self.height_m[i].max(height_m);
+                        self.density[i] = self.density[i].max(density);
+                    }
+                }
+            }
+        }
+    }
+
+    /// A rectangle in the frame of a run at (cx, cy) turned by `yaw_rad`: centred at (u, v).
+    fn rect(cx: f64, cy: f64, yaw_rad: f64, u: f64, v: f64, len: f64, dep: f64) -> Footprint {
+        let (c, s) = (yaw_rad.cos(), yaw_rad.sin());
+        Footprint {
+            center_x_m: cx + c * u - s * v,
+            center_y_m: cy + s * u + c * v,
+            length_m: len,
+            depth_m: dep,
+            yaw_rad,
+        }
+    }
+
+    /// A 10 m run of five 2 m bays, 1.2 m deep, 8 m tall: standards every 2 m on both faces,
+    /// ledgers along both faces, transoms at every standard, decks (seen from below) between.
+    fn paint_scaffold(p: &mut Planes, cx: f64, cy: f64, yaw_rad: f64) {
+        p.paint(&rect(cx, cy, yaw_rad, 0.0, 0.0, 10.0, 1.2), 2.0, 0.3);
+        for face in [-0.575, 0.575] {
+            p.paint(&rect(cx, cy, yaw_rad, 0.0, face, 10.0, 0.05), 7.0, 0.8);
+            for k in 0..=5 {
+                let u = -5.0 + 0.025 + k as f64 * 1.99;
+                p.paint(&rect(cx, cy, yaw_rad, u, 0.0, 0.05, 1.2), 7.0, 0.8);
+                p.paint(&rect(cx, cy, yaw_rad, u, face, 0.05, 0.05), 8.0, 1.0);
+            }
+        }
+    }
+
+    #[test]
+    fn a_straight_ten_metre_scaffold_is_found_with_its_yaw_and_footprint() {
+        let mut p = Planes::new();
+        let yaw = 30f64.to_radians();
+        paint_scaffold(&mut p, 2.0, 1.0, yaw);
+        let found = GeometricDetector::default()
+            .detect(&p.input())
+            .expect("valid input");
+        assert_eq!(found.len(), 1, "{found:?}");
+        let f = found[0].footprint;
+        let yaw_err = crate::types::wrap_angle(2.0 * (f.yaw_rad - yaw)).abs() / 2.0;
+        assert!(yaw_err < 1f64.to_radians(), "yaw {f:?}");
+        assert!(
+            (f.length_m - 10.0).abs() < 0.2 && (f.depth_m - 1.2).abs() < 0.2,
+            "{f:?}"
+        );
+        assert!((f.center_x_m - 2.0).abs() < 0.1 && (f.center_y_m - 1.0).abs() < 0.1);
+        let iou = crate::metrics::iou_oriented(&f, &rect(2.0, 1.0, yaw, 0.0, 0.0, 10.0, 1.2));
+        assert!(iou > 0.85, "IoU {iou}");
+        assert_eq!(found[0].height_m, Some(8.0));
+        assert!((0.0..=1.0).contains(&found[0].score));
+    }
+
+    #[test]
+    fn containers_and_a_fence_are_not_scaffolds() {
+        let mut p = Planes::new();
+        // A 20 ft container (2.59 m) and a stacked pair (5.18 m): walls only, the roof is above
+        // the sensor.
+        for (cx, h) in [(-12.0, 2.59f32), (-3.0, 5.18)] {
+            p.paint(&rect(cx, 8.0, 0.0, 0.0, 0.0, 6.06, 2.44), h, 1.0);
+            p.clear(&rect(cx, 8.0, 0.0, 0.0, 0.0, 5.96, 2.34));
+        }
+        // A mesh fence of 20 m, 2 m tall, with its feet (0.7 m) every 3.5 m.
+        p.paint(&rect(0.0, -8.0, 0.1, 0.0, 0.0, 20.0, 0.05), 2.0, 0.6);
+        for k in 0..6 {
+            let u = -10.0 + k as f64 * 3.5;
+            p.paint(&rect(0.0, -8.0, 0.1, u, 0.0, 0.1, 0.7), 0.3, 0.5);
+        }
+        let detector = GeometricDetector::default();
+        let found = detector.clone().detect(&p.input()).expect("valid input");
+        assert!(found.is_empty(), "{found:?}");
+        let reasons: Vec<&str> = detector
+            .candidates(&p.input())
+            .expect("valid input")
+            .iter()
+            .map(|c| c.reason)
+            .collect();
+        assert!(reasons.contains(&"too low"), "{reasons:?}");
+        assert!(reasons.contains(&"hollow"), "{reasons:?}");
     }
 }

@@ -129,7 +129,7 @@ pub fn peel_arms(
             arms.push(set);
             continue;
         }
-        let Some(band) = densest_band(&pts, bin_m) else {
+        let Some(band) = densest_band(&pts, bin_m, max_depth_m) else {
             continue;
         };
         let (taken, rest): (Vec<usize>, Vec<usize>) =
@@ -152,7 +152,7 @@ pub fn peel_arms(
 /// Indices (into `pts`, sorted) of the densest straight band: the direction (1 deg steps)
 /// whose fullest row of `bin_m` across it holds the most points (the peak of a Hough transform
 /// of the points), and the rows round that row holding at least half as many.
-fn densest_band(pts: &[(f64, f64)], bin_m: f64) -> Option<Vec<usize>> {
+fn densest_band(pts: &[(f64, f64)], bin_m: f64, max_depth_m: f64) -> Option<Vec<usize>> {
     let n = pts.len() as f64;
     let (mx, my) = pts
         .iter()
@@ -195,8 +195,21 @@ fn densest_band(pts: &[(f64, f64)], bin_m: f64) -> Option<Vec<usize>> {
     while hi + 1 < counts.len() && counts[hi + 1] * 2 >= max {
         hi += 1;
     }
-    // The smoothing widened the band by a row each side; a row that is really empty holds
-    // nothing to take, and one of the other arm gives it at most a row.
+    // A two-bay-deep run has its densest rows at its standards: take the rest of its depth
+    // too (rows of a fifth of the peak), as far as one arm can be deep.
+    let max_rows = (max_depth_m / bin_m).floor() as usize;
+    loop {
+        let grow_lo = lo > 0 && counts[lo - 1] * 5 >= max;
+        let grow_hi = hi + 1 < counts.len() && counts[hi + 1] * 5 >= max;
+        if hi - lo + 1 >= max_rows || !(grow_lo || grow_hi) {
+            break;
+        }
+        if grow_lo && (!grow_hi || counts[lo - 1] >= counts[hi + 1]) {
+            lo -= 1;
+        } else {
+            hi += 1;
+        }
+    }
     Some(
         (0..pts.len())
             .filter(|&k| (lo..=hi).contains(&rows[k]))
