@@ -6,6 +6,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod dataset_cmd;
+mod eval_cmd;
 mod map_png;
 mod sim_cmd;
 
@@ -40,7 +42,10 @@ enum Command {
     },
     /// Simulate a robot walking a survey route through a generated construction site and write
     /// the run as a ROS 2 MCAP laid out like a real robot's, with the ground truth beside it.
+    #[command(subcommand_negates_reqs = true, args_conflicts_with_subcommands = true)]
     Sim {
+        #[command(subcommand)]
+        what: Option<SimCommand>,
         /// Site seed (seeds from 10000 up are kept for evaluation). Without it: the built-in demo site.
         #[arg(long = "site")]
         seed: Option<u64>,
@@ -68,6 +73,11 @@ enum Command {
         #[arg(long)]
         print_config: bool,
     },
+    /// Evaluate against the simulator's ground truth.
+    Eval {
+        #[command(subcommand)]
+        what: EvalCommand,
+    },
     /// Render a recording's registered map to a PNG: top and oblique views, coloured by height.
     MapPng {
         file: PathBuf,
@@ -76,6 +86,46 @@ enum Command {
         /// Height of the picture in pixels (it is twice as wide).
         #[arg(long, default_value_t = 900)]
         size: usize,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum SimCommand {
+    /// BEV training images (PNG, R = height, G = density, B = intensity; the whole region of
+    /// interest max-pooled to SIZE x SIZE) and YOLO labels of the visible scaffold runs, in the
+    /// ultralytics layout (images/{train,val}, labels/{train,val}, data.yaml).
+    Dataset {
+        /// Site seeds A..B (B excluded) or one seed; every fifth (seed % 5 == 0) goes to val.
+        #[arg(long, value_parser = eval_cmd::parse_sites)]
+        sites: std::ops::Range<u64>,
+        /// The dataset folder (created).
+        #[arg(long)]
+        out: PathBuf,
+        /// Image side in pixels.
+        #[arg(long, default_value_t = 640)]
+        size: u32,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum EvalCommand {
+    /// Scaffold detection on simulated sites: survey, map, BEV over the site's region, detect,
+    /// and match against the visible truth runs. Prints seed 0's Table 1 (P/R/F1 at IoU 0.5 on
+    /// axis-aligned boxes), F1 on oriented footprints, height and position errors.
+    Detect {
+        /// Site seeds A..B (B excluded) or one seed. Seeds from 10000 up are held out.
+        #[arg(long, value_parser = eval_cmd::parse_sites)]
+        sites: std::ops::Range<u64>,
+        /// `geometric` (the default, no model) or `onnx:PATH` (a YOLO model).
+        #[arg(long, default_value = "geometric")]
+        detector: eval_cmd::DetectorChoice,
+        /// Print JSON (keys documented in the README).
+        #[arg(long)]
+        json: bool,
+        /// Write each site's BEV with truth and detections drawn (and the geometric detector's
+        /// candidates as JSON) into this folder.
+        #[arg(long, value_name = "DIR")]
+        bev_dir: Option<PathBuf>,
     },
 }
 
@@ -100,10 +150,28 @@ fn main() -> ExitCode {
             check,
             roles,
         }) => info(&file, json, check, &roles),
+        Some(Command::Eval {
+            what:
+                EvalCommand::Detect {
+                    sites,
+                    detector,
+                    json,
+                    bev_dir,
+                },
+        }) => eval_cmd::evaluate(sites, &detector, bev_dir.as_deref())
+            .and_then(|report| eval_cmd::print_report(&report, json)),
         Some(Command::MapPng { file, out, size }) => {
             map_png::run(&file, &out, size).map(|n| println!("{}: {n} map voxels", out.display()))
         }
         Some(Command::Sim {
+            what: Some(SimCommand::Dataset { sites, out, size }),
+            ..
+        }) => dataset_cmd::run(sites, &out, size).and_then(|summary| {
+            println!("{}", serde_json::to_string_pretty(&summary)?);
+            Ok(())
+        }),
+        Some(Command::Sim {
+            what: None,
             seed,
             config,
             robot,
