@@ -17,6 +17,8 @@
 //!   clearance cost, smoothing, replan checks, tour order (2-opt over nearest-first), scan
 //!   viewpoints (seed 0, Eq. 1, several per long or tall scaffold).
 //! - [`metrics`]: detection precision, recall and F1 at IoU; which truths count as visible.
+//! - [`mission`]: the one pipeline (seed 0, Fig. 6): sensor messages in, events and robot
+//!   commands out, operator commands applied, a journal of every decision.
 //! - [`sim`]: simulated construction sites, sensors, robots and their ground truth.
 
 pub mod bev;
@@ -24,6 +26,7 @@ pub mod detect;
 pub mod io;
 pub mod map;
 pub mod metrics;
+pub mod mission;
 pub mod plan;
 pub mod scaffold;
 pub mod sim;

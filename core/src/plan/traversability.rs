@@ -202,7 +202,7 @@ impl TraversabilityGrid {
             span(min_in_map.x, max_in_map.x),
             span(min_in_map.y, max_in_map.y),
         );
-        if !(cols_f * rows_f <= MAX_CELLS as f64) {
+        if cols_f * rows_f > MAX_CELLS as f64 {
             return Err(PlanError::GridTooLarge {
                 cols: cols_f as usize,
                 rows: rows_f as usize,

@@ -21,7 +21,9 @@ use crate::detect::{Detection, DetectionClass};
 use crate::types::{Footprint, Time};
 
 /// Where a scaffold stands in the inspector's and the planner's eyes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Status {
     /// Found by the detector, no decision yet (pending).

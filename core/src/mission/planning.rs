@@ -1,0 +1,162 @@
+//! The mission's use of `plan`: the grid of the current map, the tour over the viewpoints still
+//! to scan, the path to a target, and the nearest frontier to explore.
+//!
+//! Owns [`Route`] and [`Target`] and the glue that calls [`crate::plan`]; not the algorithms.
+//! Exploration is deliberately simple (issue 5 allows it): the frontier is the nearest (by
+//! straight line) reachable traversable cell with an unknown 4-neighbour inside the ROI, not one
+//! walked to before.
+
+use nalgebra::Point2;
+
+use super::Mission;
+use crate::plan::{
+    CellClass, CostField, PlanError, TraversabilityGrid, Uncovered, Viewpoint, astar,
+    distance_matrix, first_blocked, plan_tour, scan_points, smooth,
+};
+
+/// Two viewpoints of one scaffold this close are the same place (a replan after the footprint
+/// grew moves them a little). 1 m: under half a view's width at the least scan distance (2 m).
+pub(super) const SAME_VIEWPOINT_M: f64 = 1.0;
+/// A frontier this close to one walked to before is not chosen again. 2 m: the robot saw what
+/// there was to see around it.
+const EXPLORED_RADIUS_M: f64 = 2.0;
+
+/// Where the robot is walking to.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) enum Target {
+    Viewpoint(Viewpoint),
+    Goal(Point2<f64>),
+    Frontier(Point2<f64>),
+}
+
+/// A target and the smoothed path to it.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Route {
+    pub target: Target,
+    /// From the robot's position at planning time to the target, map frame.
+    pub path_in_map: Vec<Point2<f64>>,
+}
+
+/// The viewpoints still to scan in tour order, and what the plan could not cover.
+pub(super) struct TourPlan {
+    pub tour: Vec<Viewpoint>,
+    pub all: Vec<Viewpoint>,
+    pub uncovered: Vec<Uncovered>,
+    pub tour_length_m: f64,
+}
+
+impl Mission {
+    /// The robot's position, map frame.
+    pub(super) fn position(&self) -> Option<Point2<f64>> {
+        self.pose
+            .map(|p| Point2::new(p.translation.x, p.translation.y))
+    }
+
+    /// The grid of the current map version, built when the map changed since.
+    pub(super) fn ensure_grid(&mut self, robot: Point2<f64>) -> Result<(), PlanError> {
+        let fresh = self
+            .grid
+            .as_ref()
+            .is_some_and(|g| g.map_version() == self.map.version());
+        if !fresh {
+            self.grid = Some(TraversabilityGrid::build(
+                &self.map,
+                robot,
+                &self.config.traversability,
+            )?);
+        }
+        Ok(())
+    }
+
+    fn grid_ref(&self) -> Result<&TraversabilityGrid, PlanError> {
+        self.grid.as_ref().ok_or(PlanError::NoGround {
+            points: self.map.len(),
+        })
+    }
+
+    /// Viewpoints of the scaffolds to visit (seed 0, Eq. 1 per viewpoint), the ones not scanned
+    /// yet ordered by [`plan_tour`] over the obstacle-aware distance matrix.
+    pub(super) fn tour_plan(&self, robot: Point2<f64>) -> Result<TourPlan, PlanError> {
+        let grid = self.grid_ref()?;
+        let reachable = grid.reachable_from(robot);
+        let scaffolds: Vec<_> = self
+            .registry
+            .scaffolds()
+            .iter()
+            .filter(|s| self.to_visit(s))
+            .copied()
+            .collect();
+        let plan = scan_points(&scaffolds, grid, &reachable, &self.config.scan_points)?;
+        let todo: Vec<Viewpoint> = plan
+            .viewpoints
+            .iter()
+            .filter(|v| !self.viewpoint_done(v))
+            .copied()
+            .collect();
+        let field = CostField::new(grid, &self.config.path_cost);
+        let points: Vec<Point2<f64>> = todo.iter().map(|v| v.position_in_map).collect();
+        let matrix = distance_matrix(&field, robot, &points)?;
+        let tour = plan_tour(&matrix);
+        Ok(TourPlan {
+            tour: tour.order.iter().map(|&i| todo[i]).collect(),
+            all: plan.viewpoints,
+            uncovered: plan.uncovered,
+            tour_length_m: tour.length_m,
+        })
+    }
+
+    /// The smoothed A* path from the robot to `goal`.
+    pub(super) fn path_to(
+        &self,
+        robot: Point2<f64>,
+        goal: Point2<f64>,
+    ) -> Result<Vec<Point2<f64>>, PlanError> {
+        let grid = self.grid_ref()?;
+        let field = CostField::new(grid, &self.config.path_cost);
+        let path = astar(&field, robot, goal)?;
+        Ok(smooth(grid, &path.points_in_map))
+    }
+
+    /// Where the stored route is cut by the current grid, if it is.
+    pub(super) fn route_blocked(&self) -> Option<Point2<f64>> {
+        let (grid, route) = (self.grid.as_ref()?, self.route.as_ref()?);
+        first_blocked(grid, &route.path_in_map).map(|b| b.cell_in_map)
+    }
+
+    /// The nearest reachable frontier not explored before (see the module doc).
+    pub(super) fn frontier(&self, robot: Point2<f64>) -> Result<Option<Point2<f64>>, PlanError> {
+        let grid = self.grid_ref()?;
+        let reachable = grid.reachable_from(robot);
+        let (cols, rows) = (grid.cols(), grid.rows());
+        let mut best: Option<(f64, Point2<f64>)> = None;
+        for (cell, _) in reachable.iter().enumerate().filter(|(_, r)| **r) {
+            let (c, r) = grid.col_row(cell);
+            let unknown_next = [
+                (c + 1 < cols).then(|| cell + 1),
+                (c > 0).then(|| cell - 1),
+                (r + 1 < rows).then(|| cell + cols),
+                (r > 0).then(|| cell - cols),
+            ]
+            .into_iter()
+            .flatten()
+            .any(|n| grid.class(n) == CellClass::Unknown);
+            if !unknown_next {
+                continue;
+            }
+            let p = grid.center_in_map(cell);
+            if !self.config.roi.contains(p.x, p.y)
+                || self
+                    .explored
+                    .iter()
+                    .any(|e| (e - p).norm() <= EXPLORED_RADIUS_M)
+            {
+                continue;
+            }
+            let d = (p - robot).norm();
+            if best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, p));
+            }
+        }
+        Ok(best.map(|(_, p)| p))
+    }
+}

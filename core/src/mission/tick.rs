@@ -1,0 +1,318 @@
+//! The state machine of seed 0, Fig. 6, run by [`Mission::tick`]: nothing known -> scanning
+//! motion, then explore; scaffolds known -> tour over their viewpoints, approach, scan, mark
+//! scanned, next; done when every scaffold to visit in the ROI is scanned.
+//!
+//! Owns the autonomy's transitions (and the teleop dead-man, checked on each tick). Choosing
+//! the next target, in order: the operator's goal; the initial scanning motion when nothing is
+//! known yet; the first viewpoint of the tour ([`crate::plan::plan_tour`] over the viewpoints of
+//! [`crate::plan::scan_points`] not scanned yet); the nearest frontier; else `Done` (or `Idle`
+//! while detected scaffolds wait for approval). A route is planned again when the map shows it
+//! blocked ([`crate::plan::first_blocked`]), when scaffolds appear or change status, and on
+//! `Replan`.
+
+use nalgebra::Point2;
+
+use super::planning::{Route, Target};
+use super::{Decision, Event, Mission, MissionState, Tick, ViewpointRef};
+use crate::plan::PlanError;
+use crate::scaffold::Status;
+use crate::types::{RobotCommand, Time};
+
+impl Mission {
+    /// Advances the mission to `now`: the robot commands to send and the events.
+    pub fn tick(&mut self, now: Time) -> Tick {
+        self.now = self.now.max(now);
+        let mut out = Tick::default();
+        match self.state {
+            MissionState::Stopped | MissionState::Paused => {}
+            MissionState::Teleop => self.deadman(now, &mut out),
+            _ => self.autonomy(now, &mut out),
+        }
+        out
+    }
+
+    /// Stops the robot once when no twist came for the dead-man time.
+    fn deadman(&mut self, now: Time, out: &mut Tick) {
+        let limit_ns = (self.config.deadman_s * 1e9) as i64;
+        let fire = self
+            .teleop
+            .as_ref()
+            .is_some_and(|t| !t.stopped && now - t.last_twist_at >= limit_ns);
+        if fire {
+            if let Some(t) = self.teleop.as_mut() {
+                t.stopped = true;
+            }
+            self.issue(RobotCommand::Stop, out);
+        }
+    }
+
+    fn autonomy(&mut self, now: Time, out: &mut Tick) {
+        let Some(robot) = self.position() else {
+            return;
+        };
+        let version = self.map.version();
+        match self.state {
+            MissionState::Idle => {
+                if self.replan.is_some() || self.failed_at_version != Some(version) {
+                    let reason = self.replan.take().unwrap_or_else(|| "start".into());
+                    self.choose_next(robot, &reason, out);
+                }
+            }
+            MissionState::Done => {
+                if let Some(reason) = self.replan.take() {
+                    self.choose_next(robot, &reason, out);
+                }
+            }
+            MissionState::InitialScan => {
+                if self.scan_over(now) {
+                    self.initial_scan_done = true;
+                    self.choose_next(robot, "scanning motion done", out);
+                }
+            }
+            MissionState::Scanning { viewpoint } => {
+                let rejected = self
+                    .registry
+                    .get(viewpoint.scaffold_id)
+                    .is_none_or(|s| s.status == Status::Rejected);
+                if rejected {
+                    self.choose_next(robot, "scaffold rejected during its scan", out);
+                } else if self.scan_over(now) {
+                    self.finish_scan(&viewpoint, out);
+                    self.choose_next(robot, "scan done", out);
+                }
+            }
+            MissionState::Approaching { .. }
+            | MissionState::Exploring { .. }
+            | MissionState::GoingToGoal { .. } => self.walking(robot, now, out),
+            MissionState::Teleop | MissionState::Paused | MissionState::Stopped => {}
+        }
+    }
+
+    fn scan_over(&self, now: Time) -> bool {
+        let duration_ns = (self.config.scan_duration_s * 1e9) as i64;
+        self.scan_started.is_none_or(|t| now - t >= duration_ns)
+    }
+
+    /// On the way: arrived, told to replan, or blocked by new map data?
+    fn walking(&mut self, robot: Point2<f64>, now: Time, out: &mut Tick) {
+        if let Some(reason) = self.replan.take() {
+            self.choose_next(robot, &reason, out);
+            return;
+        }
+        let Some(route) = self.route.clone() else {
+            self.choose_next(robot, "no route", out);
+            return;
+        };
+        let goal = match &route.target {
+            Target::Viewpoint(v) => v.position_in_map,
+            Target::Goal(g) | Target::Frontier(g) => *g,
+        };
+        if (goal - robot).norm() <= self.config.arrival_tolerance_m {
+            self.arrived(robot, &route, now, out);
+            return;
+        }
+        let stale = self
+            .grid
+            .as_ref()
+            .is_none_or(|g| g.map_version() != self.map.version());
+        if stale
+            && self.ensure_grid(robot).is_ok()
+            && let Some(cell) = self.route_blocked()
+        {
+            let reason = format!("path blocked at ({:.2}, {:.2}) m", cell.x, cell.y);
+            self.choose_next(robot, &reason, out);
+        }
+    }
+
+    fn arrived(&mut self, robot: Point2<f64>, route: &Route, now: Time, out: &mut Tick) {
+        match &route.target {
+            Target::Viewpoint(v) => {
+                self.route = None;
+                self.scan_started = Some(now);
+                self.issue(
+                    RobotCommand::ScanMotion {
+                        duration_s: self.config.scan_duration_s,
+                    },
+                    out,
+                );
+                let viewpoint = ViewpointRef::of(v);
+                self.set_state(
+                    MissionState::Scanning { viewpoint },
+                    format!("at a viewpoint of scaffold {}", v.scaffold_id),
+                    &mut out.events,
+                );
+            }
+            Target::Goal(_) => {
+                self.goal = None;
+                self.choose_next(robot, "goal reached", out);
+            }
+            Target::Frontier(f) => {
+                self.explored.push(*f);
+                self.choose_next(robot, "frontier reached", out);
+            }
+        }
+    }
+
+    /// Records a viewpoint as scanned, and its scaffold when all of its viewpoints are.
+    fn finish_scan(&mut self, v: &ViewpointRef, out: &mut Tick) {
+        self.scan_started = None;
+        self.scanned_at.push((v.scaffold_id, v.position_in_map()));
+        let all_done = self
+            .planned
+            .iter()
+            .filter(|p| p.scaffold_id == v.scaffold_id)
+            .all(|p| self.viewpoint_done(p));
+        if !all_done {
+            return;
+        }
+        if let Ok(change) = self.registry.mark_scanned(v.scaffold_id)
+            && change.from != change.to
+        {
+            out.events.push(Event::ScaffoldStatus(change));
+            self.decide(
+                &mut out.events,
+                Decision::ScaffoldStatus {
+                    scaffold: change.id,
+                    from: Some(change.from),
+                    to: change.to,
+                },
+            );
+        }
+    }
+
+    /// Picks the next target (see the module doc) and sends the robot there.
+    fn choose_next(&mut self, robot: Point2<f64>, reason: &str, out: &mut Tick) {
+        self.replan = None;
+        self.route = None;
+        if let Err(e) = self.try_choose_next(robot, reason, out) {
+            self.failed_at_version = Some(self.map.version());
+            self.stop_into(
+                MissionState::Idle,
+                format!("{reason}; cannot plan: {e}"),
+                out,
+            );
+        }
+    }
+
+    fn try_choose_next(
+        &mut self,
+        robot: Point2<f64>,
+        reason: &str,
+        out: &mut Tick,
+    ) -> Result<(), PlanError> {
+        if let Some((goal, _yaw)) = self.goal {
+            self.ensure_grid(robot)?;
+            let path = self.path_to(robot, goal)?;
+            let state = MissionState::GoingToGoal {
+                x_m: goal.x,
+                y_m: goal.y,
+            };
+            self.start_route(Target::Goal(goal), path, state, reason, out);
+            return Ok(());
+        }
+        if !self.initial_scan_done && self.registry.scaffolds().is_empty() {
+            self.scan_started = Some(self.now);
+            let duration_s = self.config.scan_duration_s;
+            self.issue(RobotCommand::ScanMotion { duration_s }, out);
+            let why = format!("{reason}; nothing known: scanning motion");
+            self.set_state(MissionState::InitialScan, why, &mut out.events);
+            return Ok(());
+        }
+        self.ensure_grid(robot)?;
+        let plan = self.tour_plan(robot)?;
+        self.planned = plan.all;
+        if let Some(first) = plan.tour.first().copied() {
+            let path = self.path_to(robot, first.position_in_map)?;
+            out.events.push(Event::PlanUpdated {
+                tour: plan.tour.clone(),
+                uncovered: plan.uncovered,
+                path_in_map: path.clone(),
+            });
+            self.decide(
+                &mut out.events,
+                Decision::Plan {
+                    tour: plan.tour.iter().map(ViewpointRef::of).collect(),
+                    path_in_map: path.clone(),
+                    tour_length_m: plan.tour_length_m,
+                },
+            );
+            let viewpoint = ViewpointRef::of(&first);
+            let why = format!("{reason}; next: scaffold {}", first.scaffold_id);
+            let state = MissionState::Approaching { viewpoint };
+            self.start_route(Target::Viewpoint(first), path, state, &why, out);
+            return Ok(());
+        }
+        while let Some(f) = self.frontier(robot)? {
+            match self.path_to(robot, f) {
+                Ok(path) => {
+                    let state = MissionState::Exploring { x_m: f.x, y_m: f.y };
+                    let why = format!("{reason}; exploring");
+                    self.start_route(Target::Frontier(f), path, state, &why, out);
+                    return Ok(());
+                }
+                Err(_) => self.explored.push(f),
+            }
+        }
+        let waiting: Vec<u32> = self
+            .registry
+            .scaffolds()
+            .iter()
+            .filter(|s| s.status == Status::Detected && !self.config.visit_unapproved)
+            .map(|s| s.id)
+            .collect();
+        if !waiting.is_empty() {
+            let why = format!("{reason}; waiting for approval of scaffolds {waiting:?}");
+            self.failed_at_version = Some(self.map.version());
+            self.stop_into(MissionState::Idle, why, out);
+            return Ok(());
+        }
+        let unreached: Vec<u32> = self
+            .registry
+            .scaffolds()
+            .iter()
+            .filter(|s| self.to_visit(s))
+            .map(|s| s.id)
+            .collect();
+        let why = if unreached.is_empty() {
+            format!("{reason}; every scaffold to visit is scanned")
+        } else {
+            format!("{reason}; no place to scan scaffolds {unreached:?} from")
+        };
+        self.stop_into(MissionState::Done, why, out);
+        Ok(())
+    }
+
+    fn start_route(
+        &mut self,
+        target: Target,
+        path_in_map: Vec<Point2<f64>>,
+        state: MissionState,
+        reason: &str,
+        out: &mut Tick,
+    ) {
+        let waypoints_m: Vec<Point2<f64>> = match path_in_map.len() {
+            0 | 1 => path_in_map.clone(),
+            _ => path_in_map[1..].to_vec(),
+        };
+        self.issue(
+            RobotCommand::FollowWaypoints {
+                waypoints_m,
+                speed_mps: None,
+            },
+            out,
+        );
+        self.route = Some(Route {
+            target,
+            path_in_map,
+        });
+        self.set_state(state, reason, &mut out.events);
+    }
+
+    /// Stops the robot (when it was moving) and enters `state`.
+    fn stop_into(&mut self, state: MissionState, reason: String, out: &mut Tick) {
+        if self.state != state {
+            self.issue(RobotCommand::Stop, out);
+        }
+        self.set_state(state, reason, &mut out.events);
+    }
+}
