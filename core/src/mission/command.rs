@@ -89,7 +89,6 @@ impl Mission {
                     return Err("twist is not finite".into());
                 }
                 self.teleop = Some(TeleopState {
-                    last_twist: *twist,
                     last_twist_at: now,
                     stopped: false,
                 });

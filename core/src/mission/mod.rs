@@ -36,7 +36,7 @@ use crate::detect::{DetectInput, Detector};
 use crate::map::VoxelMap;
 use crate::plan::{PlanError, TraversabilityGrid, Viewpoint};
 use crate::scaffold::{Registry, RegistryChange, Status};
-use crate::types::{Footprint, Pose2, RobotCommand, Time, Twist, pose2_from_pose3};
+use crate::types::{Footprint, Pose2, RobotCommand, Time, pose2_from_pose3};
 
 use planning::Route;
 
@@ -54,7 +54,6 @@ pub enum MissionError {
 /// The teleop channel's state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct TeleopState {
-    last_twist: Twist,
     last_twist_at: Time,
     stopped: bool,
 }
@@ -261,6 +260,9 @@ impl Mission {
         if changes.is_empty() {
             return;
         }
+        events.push(Event::Registry {
+            changes: changes.clone(),
+        });
         for c in &changes {
             match *c {
                 RegistryChange::Created { id } => {
@@ -280,7 +282,6 @@ impl Mission {
                 RegistryChange::Refined { .. } | RegistryChange::Suppressed { .. } => {}
             }
         }
-        events.push(Event::Registry { changes });
     }
 
     /// Records a decision at the mission's time.

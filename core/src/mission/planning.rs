@@ -117,10 +117,19 @@ impl Mission {
         Ok(smooth(grid, &path.points_in_map))
     }
 
-    /// Where the stored route is cut by the current grid, if it is.
-    pub(super) fn route_blocked(&self) -> Option<Point2<f64>> {
+    /// Where the rest of the stored route (from the robot, through the waypoints after the
+    /// segment nearest to it) is cut by the current grid, if it is.
+    pub(super) fn route_blocked(&self, robot: Point2<f64>) -> Option<Point2<f64>> {
         let (grid, route) = (self.grid.as_ref()?, self.route.as_ref()?);
-        first_blocked(grid, &route.path_in_map).map(|b| b.cell_in_map)
+        let path = &route.path_in_map;
+        let nearest_segment = (1..path.len())
+            .map(|i| (i, distance_to_segment_m(robot, path[i - 1], path[i])))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map_or(path.len(), |(i, _)| i);
+        let rest: Vec<Point2<f64>> = std::iter::once(robot)
+            .chain(path[nearest_segment.min(path.len())..].iter().copied())
+            .collect();
+        first_blocked(grid, &rest).map(|b| b.cell_in_map)
     }
 
     /// The nearest reachable frontier not explored before (see the module doc).
@@ -159,4 +168,16 @@ impl Mission {
         }
         Ok(best.map(|(_, p)| p))
     }
+}
+
+/// Distance from `p` to the segment `a`-`b`, metres.
+fn distance_to_segment_m(p: Point2<f64>, a: Point2<f64>, b: Point2<f64>) -> f64 {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 {
+        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + ab * t - p).norm()
 }

@@ -99,6 +99,11 @@ struct Run {
 impl Run {
     /// Ground at t = 0; the scaffolds' points arrive at 2 s (during the initial scan).
     fn new(config: MissionConfig, scaffolds: &[(f64, f64)]) -> Run {
+        Run::with_ground(config, scaffolds, 10.0)
+    }
+
+    /// As [`Run::new`], the ground only up to x = `ground_max_x_m`.
+    fn with_ground(config: MissionConfig, scaffolds: &[(f64, f64)], ground_max_x_m: f32) -> Run {
         let scaffolds: Vec<Footprint> = scaffolds.iter().map(|&(x, y)| footprint(x, y)).collect();
         let mission = Mission::new(config, stub(&scaffolds)).unwrap();
         let mut run = Run {
@@ -111,7 +116,10 @@ impl Run {
             inputs: Vec::new(),
             scaffolds,
         };
-        run.feed(stamped(&plane(-10.0, -10.0, 10.0, 10.0, 0.0, 0.05), 0));
+        run.feed(stamped(
+            &plane(-10.0, -10.0, ground_max_x_m, 10.0, 0.0, 0.05),
+            0,
+        ));
         run
     }
 
@@ -498,5 +506,83 @@ fn a_torn_journal_line_is_named_by_its_number() {
     assert_eq!(
         parse_journal(&format!("{line}{line}")).unwrap(),
         vec![entry.clone(), entry]
+    );
+}
+
+/// A sheet of points from (x0, y0) to (x1, y1), from the ground to 0.8 m (body height).
+fn wall(x0: f64, y0: f64, x1: f64, y1: f64) -> Vec<[f32; 3]> {
+    let n = (((x1 - x0).hypot(y1 - y0)) / 0.05).round() as usize;
+    (0..=n)
+        .flat_map(|i| {
+            let t = i as f64 / n as f64;
+            let (x, y) = (x0 + t * (x1 - x0), y0 + t * (y1 - y0));
+            (0..=16).map(move |k| [x as f32, y as f32, k as f32 * 0.05])
+        })
+        .collect()
+}
+
+#[test]
+fn a_wall_across_the_path_makes_it_replan_around() {
+    let mut run = Run::new(config(), &[(6.0, 0.0)]);
+    run.run_until(11.0);
+    assert!(matches!(
+        run.mission.state(),
+        MissionState::Approaching { .. }
+    ));
+    let t = run.t_ns;
+    run.feed(stamped(&wall(1.5, 3.5, 4.5, 1.0), t));
+    run.step();
+    let replanned = run.events.iter().any(
+        |e| matches!(e, Event::StateChanged { reason, .. } if reason.contains("path blocked")),
+    ) || run.events.iter().any(|e| {
+        matches!(e, Event::Decision(JournalEntry { decision: Decision::Plan { .. }, time }) if *time == Time::from_ns(t))
+    });
+    assert!(replanned, "{:?}", run.states());
+    let path = run.mission.path_in_map().unwrap().to_vec();
+    let (a, b) = (Point2::new(1.5, 3.5), Point2::new(4.5, 1.0));
+    let cross = |o: Point2<f64>, p: Point2<f64>, q: Point2<f64>| (p - o).perp(&(q - o));
+    for w in path.windows(2) {
+        let crosses = cross(a, b, w[0]) * cross(a, b, w[1]) < 0.0
+            && cross(w[0], w[1], a) * cross(w[0], w[1], b) < 0.0;
+        assert!(!crosses, "the new path keeps off the wall: {path:?}");
+    }
+    run.run_until(80.0);
+    assert_eq!(
+        run.mission.state(),
+        MissionState::Done,
+        "{:?}",
+        run.states()
+    );
+    assert_eq!(
+        run.mission.registry().get(1).unwrap().status,
+        Status::Scanned
+    );
+}
+
+#[test]
+fn unapproved_scaffolds_wait_for_the_inspector() {
+    let mut config = config();
+    config.visit_unapproved = false;
+    let mut run = Run::new(config, &[(6.0, 0.0)]);
+    run.run_until(15.0);
+    assert_eq!(run.mission.state(), MissionState::Idle);
+    assert!(!run.visited(1));
+    run.command("ok", Action::Approve { scaffold: 1 });
+    run.run_until(80.0);
+    assert_eq!(
+        run.mission.registry().get(1).unwrap().status,
+        Status::Scanned
+    );
+    assert_eq!(run.mission.state(), MissionState::Done);
+}
+
+#[test]
+fn with_nothing_found_it_explores_a_frontier() {
+    let mut run = Run::with_ground(config(), &[], 2.0);
+    run.run_until(10.5);
+    let state = run.mission.state();
+    assert!(
+        matches!(state, MissionState::Exploring { x_m, .. } if x_m > 1.5),
+        "{state:?}"
     );
 }

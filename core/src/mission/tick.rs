@@ -117,7 +117,7 @@ impl Mission {
             .is_none_or(|g| g.map_version() != self.map.version());
         if stale
             && self.ensure_grid(robot).is_ok()
-            && let Some(cell) = self.route_blocked()
+            && let Some(cell) = self.route_blocked(robot)
         {
             let reason = format!("path blocked at ({:.2}, {:.2}) m", cell.x, cell.y);
             self.choose_next(robot, &reason, out);
