@@ -1,0 +1,242 @@
+//! Stories of the autonomy (seed 0, Fig. 6) and of the operator's overrides.
+
+use super::*;
+
+#[test]
+fn scans_first_then_detects_approaches_scans_and_finishes() {
+    let mut run = Run::new(config(), &[(6.0, 0.0)]);
+    run.run_until(80.0);
+    let states = run.states();
+    assert_eq!(
+        states.first(),
+        Some(&MissionState::InitialScan),
+        "{states:?}"
+    );
+    assert_eq!(states.last(), Some(&MissionState::Done), "{states:?}");
+    let scans: Vec<_> = states
+        .iter()
+        .filter_map(|s| match s {
+            MissionState::Scanning { viewpoint } => Some(*viewpoint),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(scans.len(), 2, "one view per long face: {states:?}");
+    assert!(scans[0].y_m * scans[1].y_m < 0.0, "both faces: {scans:?}");
+    let s = run.mission.registry().get(1).unwrap();
+    assert_eq!(s.status, Status::Scanned);
+    let motions = run
+        .robot_commands()
+        .iter()
+        .filter(|c| matches!(c, RobotCommand::ScanMotion { duration_s } if *duration_s == 10.0))
+        .count();
+    assert_eq!(motions, 3, "initial scan and one per viewpoint");
+    assert!(
+        run.events
+            .iter()
+            .any(|e| matches!(e, Event::PlanUpdated { tour, .. } if tour.len() == 2))
+    );
+}
+
+#[test]
+fn rejected_scaffold_is_never_visited() {
+    let mut run = Run::new(config(), &[(6.0, 0.0), (-6.0, 0.0)]);
+    run.run_until(3.0);
+    assert_eq!(run.mission.registry().scaffolds().len(), 2);
+    let ack = run.command("r1", Action::Reject { scaffold: 1 });
+    assert!(
+        matches!(&ack[0], Event::Ack { accepted: true, .. }),
+        "{ack:?}"
+    );
+    run.run_until(80.0);
+    assert!(!run.visited(1), "{:?}", run.states());
+    assert!(run.visited(2));
+    assert_eq!(
+        run.mission.registry().get(2).unwrap().status,
+        Status::Scanned
+    );
+    assert_eq!(
+        run.mission.registry().get(1).unwrap().status,
+        Status::Rejected
+    );
+    assert_eq!(run.mission.state(), MissionState::Done);
+}
+
+#[test]
+fn set_goal_goes_first() {
+    let mut run = Run::new(config(), &[(6.0, 0.0)]);
+    run.run_until(11.0);
+    assert!(matches!(
+        run.mission.state(),
+        MissionState::Approaching { .. }
+    ));
+    run.command(
+        "g",
+        Action::SetGoal {
+            x_m: -5.0,
+            y_m: 5.0,
+            yaw_rad: 0.0,
+        },
+    );
+    run.step();
+    assert_eq!(
+        run.mission.state(),
+        MissionState::GoingToGoal {
+            x_m: -5.0,
+            y_m: 5.0
+        }
+    );
+    let mut reached_goal = false;
+    while run.t_ns < 40_000_000_000 && !matches!(run.mission.state(), MissionState::Scanning { .. })
+    {
+        reached_goal |= (run.position - Point2::new(-5.0, 5.0)).norm() < 0.31;
+        run.step();
+    }
+    assert!(reached_goal, "the robot went to the goal before scanning");
+    assert!(matches!(run.mission.state(), MissionState::Scanning { .. }));
+}
+
+#[test]
+fn teleop_yields_and_dead_man_stops_after_half_a_second() {
+    let mut run = Run::new(config(), &[(6.0, 0.0)]);
+    run.run_until(3.0);
+    let events = run.command(
+        "drive",
+        Action::Teleop {
+            twist: Twist::planar(0.5, 0.0, 0.0),
+        },
+    );
+    assert!(
+        events
+            .iter()
+            .any(|e| matches!(e, Event::RobotCommandIssued(RobotCommand::Velocity(_))))
+    );
+    assert_eq!(run.mission.state(), MissionState::Teleop);
+    let before = run.robot_commands().len();
+    let mut stop_at = None;
+    while run.t_ns < 8_000_000_000 {
+        let n = run.robot_commands().len();
+        run.step();
+        for c in &run.robot_commands()[n..] {
+            assert_eq!(
+                **c,
+                RobotCommand::Stop,
+                "autonomy yields: only the dead-man's stop"
+            );
+            stop_at.get_or_insert(run.t_ns - DT_NS);
+        }
+    }
+    assert_eq!(
+        stop_at,
+        Some(3_500_000_000),
+        "stopped 0.5 s after the last twist"
+    );
+    assert_eq!(run.robot_commands().len(), before + 1);
+    run.command("back", Action::Resume);
+    run.run_until(10.0);
+    assert!(!run.mission.state().is_held());
+}
+
+#[test]
+fn emergency_stop_stops_and_acknowledges() {
+    let mut run = Run::new(config(), &[(6.0, 0.0)]);
+    run.run_until(12.0);
+    let events = run.command("stop", Action::EmergencyStop);
+    assert!(matches!(&events[0], Event::Ack { id, accepted: true, .. } if id == "stop"));
+    assert!(events.contains(&Event::RobotCommandIssued(RobotCommand::Stop)));
+    assert_eq!(run.mission.state(), MissionState::Stopped);
+    let n = run.robot_commands().len();
+    run.run_until(20.0);
+    assert_eq!(
+        run.robot_commands().len(),
+        n,
+        "nothing moves it after an e-stop"
+    );
+    for (id, action) in [
+        ("resume", Action::Resume),
+        (
+            "teleop",
+            Action::Teleop {
+                twist: Twist::planar(1.0, 0.0, 0.0),
+            },
+        ),
+    ] {
+        let events = run.command(id, action);
+        assert!(
+            matches!(
+                &events[0],
+                Event::Ack {
+                    accepted: false,
+                    ..
+                }
+            ),
+            "{events:?}"
+        );
+    }
+    assert_eq!(run.mission.state(), MissionState::Stopped);
+}
+
+#[test]
+fn a_wall_across_the_path_makes_it_replan_around() {
+    let mut run = Run::new(config(), &[(6.0, 0.0)]);
+    run.run_until(11.0);
+    assert!(matches!(
+        run.mission.state(),
+        MissionState::Approaching { .. }
+    ));
+    let t = run.t_ns;
+    run.feed(stamped(&wall(1.5, 3.5, 4.5, 1.0), t));
+    run.step();
+    let replanned = run.events.iter().any(
+        |e| matches!(e, Event::StateChanged { reason, .. } if reason.contains("path blocked")),
+    ) || run.events.iter().any(|e| {
+        matches!(e, Event::Decision(JournalEntry { decision: Decision::Plan { .. }, time }) if *time == Time::from_ns(t))
+    });
+    assert!(replanned, "{:?}", run.states());
+    let path = run.mission.path_in_map().unwrap().to_vec();
+    let (a, b) = (Point2::new(1.5, 3.5), Point2::new(4.5, 1.0));
+    let cross = |o: Point2<f64>, p: Point2<f64>, q: Point2<f64>| (p - o).perp(&(q - o));
+    for w in path.windows(2) {
+        let crosses = cross(a, b, w[0]) * cross(a, b, w[1]) < 0.0
+            && cross(w[0], w[1], a) * cross(w[0], w[1], b) < 0.0;
+        assert!(!crosses, "the new path keeps off the wall: {path:?}");
+    }
+    run.run_until(80.0);
+    assert_eq!(
+        run.mission.state(),
+        MissionState::Done,
+        "{:?}",
+        run.states()
+    );
+    assert_eq!(
+        run.mission.registry().get(1).unwrap().status,
+        Status::Scanned
+    );
+}
+
+#[test]
+fn unapproved_scaffolds_wait_for_the_inspector() {
+    let mut config = config();
+    config.visit_unapproved = false;
+    let mut run = Run::new(config, &[(6.0, 0.0)]);
+    run.run_until(15.0);
+    assert_eq!(run.mission.state(), MissionState::Idle);
+    assert!(!run.visited(1));
+    run.command("ok", Action::Approve { scaffold: 1 });
+    run.run_until(80.0);
+    assert_eq!(
+        run.mission.registry().get(1).unwrap().status,
+        Status::Scanned
+    );
+    assert_eq!(run.mission.state(), MissionState::Done);
+}
+
+#[test]
+fn with_nothing_found_it_explores_a_frontier() {
+    let mut run = Run::with_ground(config(), &[], 2.0);
+    run.run_until(10.5);
+    let state = run.mission.state();
+    assert!(
+        matches!(state, MissionState::Exploring { x_m, .. } if x_m > 1.5),
+        "{state:?}"
+    );
+}
