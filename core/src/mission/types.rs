@@ -70,7 +70,9 @@ pub enum Action {
     },
     /// Plan again now (the robot's tour and path).
     Replan,
-    /// Go here next, before the tour; held until reached or cleared.
+    /// Go here next, before the tour; held until reached (within the arrival tolerance) or
+    /// cleared. The yaw is journaled but not yet commanded: `FollowWaypoints` carries no
+    /// heading, so the robot ends facing along its last segment.
     SetGoal {
         x_m: f64,
         y_m: f64,
