@@ -21,8 +21,11 @@
 //! - [`mission`]: the one pipeline (seed 0, Fig. 6): sensor messages in, events and robot
 //!   commands out, operator commands applied, a journal of every decision.
 //! - [`sim`]: simulated construction sites, sensors, robots and their ground truth.
+//! - [`closed_loop`]: the simulator closing the loop around a mission (headless runs, the
+//!   workstation's live site, the simulated robot behind the live link).
 
 pub mod bev;
+pub mod closed_loop;
 pub mod detect;
 pub mod io;
 pub mod map;

@@ -138,7 +138,7 @@ impl DetectInput<'_> {
 
 /// Finds scaffolds in one BEV input. Implementations are deterministic: the same input gives the
 /// same detections in the same order.
-pub trait Detector {
+pub trait Detector: Send {
     fn detect(&mut self, input: &DetectInput) -> Result<Vec<Detection>, DetectError>;
 }
 

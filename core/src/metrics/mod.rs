@@ -1,4 +1,5 @@
-//! Evaluation against ground truth: detection precision, recall and F1 at IoU, and visibility.
+//! Evaluation against ground truth: detection precision, recall and F1 at IoU, visibility, and
+//! how much of each scaffold's surface a mission saw (coverage).
 //!
 //! Owns the IoU of ground footprints (axis-aligned boxes as the paper's BEV boxes, and exact
 //! oriented rectangles), greedy one-to-one matching of detections to truths with the matched
@@ -6,10 +7,12 @@
 //! scaffold runs count as visible. Definitions: docs/metrics.md. Only evaluation and tests read
 //! ground truth; the mission never calls this module. Does not own detection itself (`detect`).
 
+mod coverage;
 mod detection;
 mod iou;
 mod visibility;
 
+pub use coverage::{CoverageCounter, CoverageParams, ScaffoldCoverage};
 pub use detection::{
     DEFAULT_IOU_THRESHOLD, DetectionCounts, DetectionMatch, MatchedPair, TruthObject,
     match_detections, match_detections_ignoring,

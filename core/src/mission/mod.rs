@@ -164,6 +164,22 @@ impl Mission {
         self.pose
     }
 
+    /// The viewpoints scanned so far, in the order they were scanned: scaffold id and where the
+    /// robot stood (map frame).
+    pub fn scanned_viewpoints(&self) -> &[(u32, Point2<f64>)] {
+        &self.scanned_at
+    }
+
+    /// Every viewpoint of the latest tour plan, scanned or not.
+    pub fn planned_viewpoints(&self) -> &[Viewpoint] {
+        &self.planned
+    }
+
+    /// The operator's goal, while one is held.
+    pub fn goal(&self) -> Option<(Point2<f64>, f64)> {
+        self.goal
+    }
+
     /// The path being walked (map frame), if any.
     pub fn path_in_map(&self) -> Option<&[Point2<f64>]> {
         self.route.as_ref().map(|r| r.path_in_map.as_slice())
