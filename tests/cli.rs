@@ -121,3 +121,74 @@ fn a_missing_file_is_a_clear_error() {
         "{err}"
     );
 }
+
+#[test]
+fn run_records_the_mission_topics_and_a_journal_with_the_documented_keys() {
+    let dir = common::scratch_dir("cli_run");
+    let mcap = dir.join("demo.mcap");
+    let journal = dir.join("demo.mcap.journal.jsonl");
+    let _ = std::fs::remove_file(&journal);
+    let mcap_arg = mcap.to_str().expect("utf8");
+    // 12 s: the initial scanning motion (10 s) and the first plan.
+    let out = sitescan(&["run", "--max-duration", "12", "--out", mcap_arg, "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    for key in [
+        "scaffolds_total",
+        "scaffolds_scanned",
+        "coverage",
+        "collisions",
+        "path_m",
+        "duration_s",
+        "baseline_path_m",
+        "tour_path_m",
+        "done",
+    ] {
+        assert!(summary.get(key).is_some(), "missing key {key}: {summary}");
+    }
+    assert!(
+        summary["scaffolds_total"].as_u64().unwrap_or(0) >= 4,
+        "{summary}"
+    );
+    assert_eq!(summary["done"], false, "12 s is not a whole mission");
+    assert_eq!(summary["collisions"], 0);
+
+    let text = std::fs::read_to_string(&journal).expect("the journal beside the recording");
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("each journal line is JSON"))
+        .collect();
+    assert_eq!(summary["journal_lines"].as_u64(), Some(lines.len() as u64));
+    assert_eq!(lines[0]["decision"], "state_changed");
+    assert_eq!(lines[0]["to"]["state"], "initial_scan");
+    assert!(lines.iter().any(|l| l["decision"] == "scaffold_status"));
+
+    let info = sitescan(&["info", "--json", mcap_arg]);
+    assert!(
+        info.status.success(),
+        "{}",
+        String::from_utf8_lossy(&info.stderr)
+    );
+    let info: serde_json::Value = serde_json::from_slice(&info.stdout).expect("json");
+    let topics: Vec<&str> = info["topics"]
+        .as_array()
+        .expect("topics")
+        .iter()
+        .filter_map(|t| t["topic"].as_str())
+        .collect();
+    for topic in [
+        "/lio_sam/mapping/cloud_registered_raw",
+        "/lio_sam/mapping/odometry",
+        "/imu/data",
+        "/sitescan/mission/state",
+        "/sitescan/mission/decisions",
+        "/sitescan/mission/scaffolds",
+        "/sitescan/mission/detections",
+    ] {
+        assert!(topics.contains(&topic), "{topic} missing from {topics:?}");
+    }
+}

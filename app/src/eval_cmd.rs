@@ -173,7 +173,7 @@ impl Planes {
     }
 }
 
-fn make_detector(choice: &DetectorChoice) -> anyhow::Result<Box<dyn Detector>> {
+pub fn make_detector(choice: &DetectorChoice) -> anyhow::Result<Box<dyn Detector>> {
     match choice {
         DetectorChoice::Geometric => Ok(Box::new(GeometricDetector::default())),
         DetectorChoice::Onnx(path) => {

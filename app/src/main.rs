@@ -9,7 +9,9 @@ use std::process::ExitCode;
 mod dataset_cmd;
 mod eval_cmd;
 mod map_png;
+mod run_cmd;
 mod sim_cmd;
+mod sim_topics;
 
 use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
 use sitescan_core::io::{Recording, RecordingInfo, RoleOverride};
@@ -72,6 +74,44 @@ enum Command {
         /// Print the default site config (every parameter with its default) and exit.
         #[arg(long)]
         print_config: bool,
+    },
+    /// Run a whole mission on a simulated site, headless: the robot dog explores, finds the
+    /// scaffolds, walks to each scan point and scans; scored against the ground truth and seed
+    /// 0's nearest-first order.
+    Run {
+        /// Site seed (seeds from 10000 up are kept for evaluation). Without it: the demo site.
+        #[arg(long = "site")]
+        seed: Option<u64>,
+        /// Site config (TOML, as for `sitescan sim`).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// `geometric` (default, no model) or `onnx:PATH` (a YOLOv5/YOLOv8 ONNX model).
+        #[arg(long, default_value = "geometric")]
+        detector: eval_cmd::DetectorChoice,
+        /// Write the recording here: the simulator's topics and the mission's own.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The journal of decisions (append-only, synced per decision). Default: OUT.journal.jsonl.
+        #[arg(long)]
+        journal: Option<PathBuf>,
+        /// Give up after this many simulated seconds.
+        #[arg(long, default_value_t = 3600.0)]
+        max_duration: f64,
+        /// Visit only approved scaffolds (none get approved headless: the robot only explores).
+        #[arg(long)]
+        wait_for_approval: bool,
+        /// Registered clouds written to OUT per second (each sweep is 3 MB; 10 = all).
+        #[arg(long, default_value_t = 1.0)]
+        cloud_hz: f64,
+        /// Also write Ouster's raw clouds (6 MB a sweep) at the same rate.
+        #[arg(long)]
+        raw_clouds: bool,
+        /// The OS1-128's mode: 512x10, 1024x10 (default) or 2048x10.
+        #[arg(long, default_value = "1024x10", value_parser = parse_lidar_mode)]
+        lidar_mode: usize,
+        /// Print the summary as JSON (keys in the README).
+        #[arg(long)]
+        json: bool,
     },
     /// Evaluate against the simulator's ground truth.
     Eval {
@@ -160,6 +200,33 @@ fn main() -> ExitCode {
                 },
         }) => eval_cmd::evaluate(sites, &detector, bev_dir.as_deref())
             .and_then(|report| eval_cmd::print_report(&report, json)),
+        Some(Command::Run {
+            seed,
+            config,
+            detector,
+            out,
+            journal,
+            max_duration,
+            wait_for_approval,
+            cloud_hz,
+            raw_clouds,
+            lidar_mode,
+            json,
+        }) => {
+            let args = run_cmd::RunArgs {
+                seed,
+                config: config.as_deref(),
+                detector: &detector,
+                out: out.as_deref(),
+                journal: journal.as_deref(),
+                max_duration_s: max_duration,
+                wait_for_approval,
+                cloud_hz,
+                raw_clouds,
+                lidar_columns: lidar_mode,
+            };
+            run_cmd::run(&args).and_then(|summary| run_cmd::print_summary(&summary, json))
+        }
         Some(Command::MapPng { file, out, size }) => {
             map_png::run(&file, &out, size).map(|n| println!("{}: {n} map voxels", out.display()))
         }
@@ -210,6 +277,18 @@ fn main() -> ExitCode {
             eprintln!("sitescan: {e:#}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// An OS1 mode at 10 Hz as Ouster names it, to its columns per sweep.
+fn parse_lidar_mode(s: &str) -> Result<usize, String> {
+    match s {
+        "512x10" => Ok(512),
+        "1024x10" => Ok(1024),
+        "2048x10" => Ok(2048),
+        _ => Err(format!(
+            "unknown OS1 mode {s:?}: one of 512x10, 1024x10, 2048x10"
+        )),
     }
 }
 

@@ -61,6 +61,16 @@ pub struct MissionConfig {
     /// The robot has arrived when its latest pose is this close to the target. 0.3 m: under the
     /// slack the viewpoints' 20 % overlap leaves along a face, over a dog's tracking error.
     pub arrival_tolerance_m: f64,
+    /// While walking, look for a blocked path on a fresh grid at most this often. 1 s: the
+    /// robot walks 1 m, well inside the 3 m of map ahead of it that one sweep fills; a grid
+    /// reads the whole map, and the map changes with every sweep.
+    pub blocked_check_period_s: f64,
+    /// A route with no progress (0.3 m) for this long is planned again. 8 s: a dog turns on the
+    /// spot in 3 s; eight seconds standing means the base refused to go on.
+    pub stall_timeout_s: f64,
+    /// Stalls on one target after which it is given up (viewpoint skipped, frontier explored,
+    /// goal dropped). 1: one fresh plan from where the robot stands, then move on.
+    pub stall_retries: u32,
     /// Teleop dead-man: with no twist for this long the robot is stopped. 0.5 s (issue 5).
     pub deadman_s: f64,
     /// Whether `Resume` may leave an emergency stop. Default false: after an e-stop a person
@@ -82,6 +92,9 @@ impl Default for MissionConfig {
             visit_unapproved: true,
             scan_duration_s: 10.0,
             arrival_tolerance_m: 0.3,
+            blocked_check_period_s: 1.0,
+            stall_timeout_s: 8.0,
+            stall_retries: 1,
             deadman_s: 0.5,
             allow_resume_after_emergency_stop: false,
             registry: RegistryParams::default(),

@@ -75,6 +75,8 @@ pub struct Mission {
     map_version_detected: u64,
     /// The grid of the current map version (built when needed).
     grid: Option<TraversabilityGrid>,
+    /// When `grid` was built (mission time).
+    grid_built_at: Option<Time>,
     /// The route being walked: target, path and the plan it came from.
     route: Option<Route>,
     /// The plan must be made again (new scaffolds, a command, a blocked path).
@@ -84,6 +86,12 @@ pub struct Mission {
     planned: Vec<Viewpoint>,
     /// Viewpoints scanned, by scaffold.
     scanned_at: Vec<(u32, Point2<f64>)>,
+    /// Where and since when the robot last made progress along its route.
+    progress: Option<(Time, Point2<f64>)>,
+    /// Targets the robot stalled on, and how often.
+    stalls: Vec<(Point2<f64>, u32)>,
+    /// Viewpoints given up after stalls (not planned again), by scaffold.
+    skipped: Vec<(u32, Point2<f64>)>,
     /// Frontier targets already walked to (not chosen again).
     explored: Vec<Point2<f64>>,
     initial_scan_done: bool,
@@ -126,12 +134,16 @@ impl Mission {
             new_area_m2: 0.0,
             map_version_detected: 0,
             grid: None,
+            grid_built_at: None,
             route: None,
             replan: None,
             goal: None,
             planned: Vec::new(),
             scanned_at: Vec::new(),
             explored: Vec::new(),
+            progress: None,
+            stalls: Vec::new(),
+            skipped: Vec::new(),
             initial_scan_done: false,
             scan_started: None,
             teleop: None,
@@ -348,5 +360,17 @@ impl Mission {
         self.scanned_at.iter().any(|(id, p)| {
             *id == v.scaffold_id && (p - v.position_in_map).norm() <= planning::SAME_VIEWPOINT_M
         })
+    }
+
+    /// Whether a viewpoint was given up after the robot stalled on it.
+    fn viewpoint_skipped(&self, v: &Viewpoint) -> bool {
+        self.skipped.iter().any(|(id, p)| {
+            *id == v.scaffold_id && (p - v.position_in_map).norm() <= planning::SAME_VIEWPOINT_M
+        })
+    }
+
+    /// The viewpoints given up after stalls: scaffold id and position (map frame).
+    pub fn skipped_viewpoints(&self) -> &[(u32, Point2<f64>)] {
+        &self.skipped
     }
 }

@@ -17,6 +17,10 @@ use crate::plan::{
 /// Two viewpoints of one scaffold this close are the same place (a replan after the footprint
 /// grew moves them a little). 1 m: under half a view's width at the least scan distance (2 m).
 pub(super) const SAME_VIEWPOINT_M: f64 = 1.0;
+/// How far planning looks for a cell to start from when the robot stands on one it may not
+/// (after a dodge past an obstacle, or where the latest sweep left the ground unseen). 1 m: the
+/// robot's footprint and its inflation; farther, the robot is somewhere the grid cannot explain.
+const ESCAPE_RADIUS_M: f64 = 1.0;
 /// A frontier this close to one walked to before is not chosen again. 2 m: the robot saw what
 /// there was to see around it.
 const EXPLORED_RADIUS_M: f64 = 2.0;
@@ -64,6 +68,7 @@ impl Mission {
                 robot,
                 &self.config.traversability,
             )?);
+            self.grid_built_at = Some(self.now);
         }
         Ok(())
     }
@@ -90,7 +95,7 @@ impl Mission {
         let todo: Vec<Viewpoint> = plan
             .viewpoints
             .iter()
-            .filter(|v| !self.viewpoint_done(v))
+            .filter(|v| !self.viewpoint_done(v) && !self.viewpoint_skipped(v))
             .copied()
             .collect();
         let field = CostField::new(grid, &self.config.path_cost);
@@ -103,6 +108,53 @@ impl Mission {
             uncovered: plan.uncovered,
             tour_length_m: tour.length_m,
         })
+    }
+
+    /// Where planning starts from: the robot's position when the grid lets it stand there, else
+    /// the centre of the nearest cell within [`ESCAPE_RADIUS_M`] where it may (the robot steps
+    /// out to it first); the robot's position when there is none (planning then says why).
+    pub(super) fn plan_origin(&self, robot: Point2<f64>) -> Point2<f64> {
+        let Some(grid) = self.grid.as_ref() else {
+            return robot;
+        };
+        if grid.traversable_at(robot) {
+            return robot;
+        }
+        let Some(cell) = grid.cell_of(robot) else {
+            return robot;
+        };
+        let (c0, r0) = grid.col_row(cell);
+        let reach = (ESCAPE_RADIUS_M / grid.cell_m()).ceil() as usize;
+        let mut best: Option<(f64, Point2<f64>)> = None;
+        for r in r0.saturating_sub(reach)..(r0 + reach + 1).min(grid.rows()) {
+            for c in c0.saturating_sub(reach)..(c0 + reach + 1).min(grid.cols()) {
+                let i = r * grid.cols() + c;
+                if !grid.is_traversable(i) {
+                    continue;
+                }
+                let p = grid.center_in_map(i);
+                let d = (p - robot).norm();
+                if d <= ESCAPE_RADIUS_M && best.is_none_or(|(bd, _)| d < bd) {
+                    best = Some((d, p));
+                }
+            }
+        }
+        best.map_or(robot, |(_, p)| p)
+    }
+
+    /// The smoothed path from the robot to `goal`: from [`Self::plan_origin`], with the step
+    /// out to it first when the robot stands where it may not.
+    pub(super) fn path_from_robot(
+        &self,
+        robot: Point2<f64>,
+        goal: Point2<f64>,
+    ) -> Result<Vec<Point2<f64>>, PlanError> {
+        let origin = self.plan_origin(robot);
+        let mut path = self.path_to(origin, goal)?;
+        if origin != robot {
+            path.insert(0, robot);
+        }
+        Ok(path)
     }
 
     /// The smoothed A* path from the robot to `goal`.
@@ -126,7 +178,7 @@ impl Mission {
             .map(|i| (i, distance_to_segment_m(robot, path[i - 1], path[i])))
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map_or(path.len(), |(i, _)| i);
-        let rest: Vec<Point2<f64>> = std::iter::once(robot)
+        let rest: Vec<Point2<f64>> = std::iter::once(self.plan_origin(robot))
             .chain(path[nearest_segment.min(path.len())..].iter().copied())
             .collect();
         first_blocked(grid, &rest).map(|b| b.cell_in_map)

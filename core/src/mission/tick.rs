@@ -12,7 +12,11 @@
 
 use nalgebra::Point2;
 
-use super::planning::{Route, Target};
+use super::planning::{self, Route, Target};
+
+/// The robot has made progress once it is this far from where it last did. 0.3 m: more than
+/// the gait's sway and a turn on the spot, less than a second of walking.
+const PROGRESS_M: f64 = 0.3;
 use super::{Decision, Event, Mission, MissionState, Tick, ViewpointRef};
 use crate::plan::PlanError;
 use crate::scaffold::Status;
@@ -111,10 +115,24 @@ impl Mission {
             self.arrived(robot, &route, now, out);
             return;
         }
+        let stall_ns = (self.config.stall_timeout_s * 1e9) as i64;
+        match self.progress {
+            Some((since, at)) if (robot - at).norm() < PROGRESS_M => {
+                if now - since >= stall_ns {
+                    self.stalled(robot, goal, &route.target, out);
+                    return;
+                }
+            }
+            _ => self.progress = Some((now, robot)),
+        }
+        // The walking check rebuilds the grid at most once per `blocked_check_period_s`: a
+        // rebuild reads the whole map, and the map changes with every sweep.
+        let period_ns = (self.config.blocked_check_period_s * 1e9) as i64;
         let stale = self
             .grid
             .as_ref()
-            .is_none_or(|g| g.map_version() != self.map.version());
+            .is_none_or(|g| g.map_version() != self.map.version())
+            && self.grid_built_at.is_none_or(|t| now - t >= period_ns);
         if stale
             && self.ensure_grid(robot).is_ok()
             && let Some(cell) = self.route_blocked(robot)
@@ -122,6 +140,53 @@ impl Mission {
             let reason = format!("path blocked at ({:.2}, {:.2}) m", cell.x, cell.y);
             self.choose_next(robot, &reason, out);
         }
+    }
+
+    /// No progress towards `goal` for the stall time (the base refused to move on, or keeps
+    /// missing the target): plan again, and after `stall_retries` more stalls on the same
+    /// target give it up (a viewpoint is skipped, a frontier counts as explored, a goal is
+    /// dropped), so the mission goes on instead of waiting forever.
+    fn stalled(&mut self, robot: Point2<f64>, goal: Point2<f64>, target: &Target, out: &mut Tick) {
+        self.progress = None;
+        let count = match self
+            .stalls
+            .iter_mut()
+            .find(|(p, _)| (*p - goal).norm() <= planning::SAME_VIEWPOINT_M)
+        {
+            Some((_, n)) => {
+                *n += 1;
+                *n
+            }
+            None => {
+                self.stalls.push((goal, 1));
+                1
+            }
+        };
+        let secs = self.config.stall_timeout_s;
+        let mut reason = format!(
+            "no progress for {secs:.0} s towards ({:.2}, {:.2}) m",
+            goal.x, goal.y
+        );
+        if count > self.config.stall_retries {
+            match target {
+                Target::Viewpoint(v) => {
+                    self.skipped.push((v.scaffold_id, v.position_in_map));
+                    reason.push_str(&format!(
+                        "; viewpoint of scaffold {} given up",
+                        v.scaffold_id
+                    ));
+                }
+                Target::Frontier(f) => {
+                    self.explored.push(*f);
+                    reason.push_str("; frontier given up");
+                }
+                Target::Goal(_) => {
+                    self.goal = None;
+                    reason.push_str("; operator goal given up");
+                }
+            }
+        }
+        self.choose_next(robot, &reason, out);
     }
 
     fn arrived(&mut self, robot: Point2<f64>, route: &Route, now: Time, out: &mut Tick) {
@@ -202,7 +267,7 @@ impl Mission {
     ) -> Result<(), PlanError> {
         if let Some((goal, _yaw)) = self.goal {
             self.ensure_grid(robot)?;
-            let path = self.path_to(robot, goal)?;
+            let path = self.path_from_robot(robot, goal)?;
             let state = MissionState::GoingToGoal {
                 x_m: goal.x,
                 y_m: goal.y,
@@ -219,10 +284,11 @@ impl Mission {
             return Ok(());
         }
         self.ensure_grid(robot)?;
-        let plan = self.tour_plan(robot)?;
+        let origin = self.plan_origin(robot);
+        let plan = self.tour_plan(origin)?;
         self.planned = plan.all;
         if let Some(first) = plan.tour.first().copied() {
-            let path = self.path_to(robot, first.position_in_map)?;
+            let path = self.path_from_robot(robot, first.position_in_map)?;
             out.events.push(Event::PlanUpdated {
                 tour: plan.tour.clone(),
                 uncovered: plan.uncovered,
@@ -242,8 +308,8 @@ impl Mission {
             self.start_route(Target::Viewpoint(first), path, state, &why, out);
             return Ok(());
         }
-        while let Some(f) = self.frontier(robot)? {
-            match self.path_to(robot, f) {
+        while let Some(f) = self.frontier(origin)? {
+            match self.path_from_robot(robot, f) {
                 Ok(path) => {
                     let state = MissionState::Exploring { x_m: f.x, y_m: f.y };
                     let why = format!("{reason}; exploring");
@@ -305,6 +371,7 @@ impl Mission {
             target,
             path_in_map,
         });
+        self.progress = self.position().map(|p| (self.now, p));
         self.set_state(state, reason, &mut out.events);
     }
 

@@ -99,6 +99,8 @@ struct Run {
     events: Vec<Event>,
     inputs: Vec<ReplayInput>,
     scaffolds: Vec<Footprint>,
+    /// The base takes commands but does not move (held by something the map does not show).
+    stuck: bool,
 }
 
 impl Run {
@@ -120,6 +122,7 @@ impl Run {
             events: Vec::new(),
             inputs: Vec::new(),
             scaffolds,
+            stuck: false,
         };
         run.feed(stamped(
             &plane(-10.0, -10.0, ground_max_x_m, 10.0, 0.0, 0.05),
@@ -175,6 +178,10 @@ impl Run {
         let tick = self.mission.tick(Time::from_ns(self.t_ns));
         self.obey(&tick.events);
         self.events.extend(tick.events);
+        if self.stuck {
+            self.waypoints.clear();
+            self.velocity_mps = Vector2::zeros();
+        }
         let mut left_m = 0.1;
         while let Some(&w) = self.waypoints.first() {
             let d = (w - self.position).norm();

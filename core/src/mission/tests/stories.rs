@@ -240,3 +240,39 @@ fn with_nothing_found_it_explores_a_frontier() {
         "{state:?}"
     );
 }
+
+#[test]
+fn a_robot_that_cannot_move_on_gives_its_viewpoints_up_and_the_mission_ends() {
+    let mut run = Run::new(config(), &[(6.0, 0.0)]);
+    run.run_until(11.0);
+    assert!(
+        matches!(run.mission.state(), MissionState::Approaching { .. }),
+        "{:?}",
+        run.states()
+    );
+    run.stuck = true;
+    run.run_until(120.0);
+    let reasons: Vec<String> = run
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            Event::StateChanged { reason, .. } => Some(reason.clone()),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        reasons.iter().any(|r| r.contains("no progress for 8 s")),
+        "{reasons:?}"
+    );
+    assert_eq!(
+        run.mission.skipped_viewpoints().len(),
+        2,
+        "both faces' viewpoints given up: {reasons:?}"
+    );
+    assert_eq!(
+        run.mission.registry().get(1).unwrap().status,
+        Status::Detected,
+        "not scanned"
+    );
+    assert_eq!(run.mission.state(), MissionState::Done, "{reasons:?}");
+}
