@@ -12,10 +12,24 @@ fn sitescan(args: &[&str]) -> std::process::Output {
 }
 
 #[test]
-fn no_command_never_fails() {
-    let out = sitescan(&[]);
-    assert!(out.status.success());
+fn no_command_without_a_display_says_so_and_lists_the_commands() {
+    // With no command sitescan opens the workstation window; without a display it cannot.
+    let out = Command::new(env!("CARGO_BIN_EXE_sitescan"))
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .expect("sitescan runs");
+    assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("info"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no display"));
+}
+
+#[test]
+fn help_lists_the_commands_and_the_screenshot_option() {
+    let out = sitescan(&["--help"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("info") && text.contains("--screenshot"), "{text}");
 }
 
 #[test]

@@ -17,9 +17,46 @@ use sitescan_core::io::{Recording, RecordingInfo, RoleOverride};
 /// sitescan: find and scan scaffolds on construction sites, map buildings for drone flights.
 #[derive(Debug, Parser)]
 #[command(name = "sitescan", version, about, long_about = None)]
+#[command(args_conflicts_with_subcommands = true)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// With no command: open the workstation, save a screenshot of the window to this PNG
+    /// after --after-secs, and exit.
+    #[arg(long, value_name = "FILE.png")]
+    screenshot: Option<PathBuf>,
+    /// Seconds the window runs before the screenshot.
+    #[arg(long, default_value_t = 8.0, requires = "screenshot")]
+    after_secs: f64,
+    /// What the workstation opens: `demo` (the built-in simulated site, live; the default) or
+    /// `site:SEED` (a generated site, live).
+    #[arg(value_name = "SOURCE")]
+    source: Option<String>,
+}
+
+/// Whether a window can be opened (Linux: an X11 or Wayland display is named).
+fn has_display() -> bool {
+    !cfg!(target_os = "linux")
+        || ["DISPLAY", "WAYLAND_DISPLAY"]
+            .iter()
+            .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()))
+}
+
+/// The workstation's source from the command line.
+fn parse_source(source: Option<&str>) -> anyhow::Result<sitescan_workstation::ui::live::SiteChoice> {
+    use sitescan_workstation::ui::live::SiteChoice;
+    match source {
+        None | Some("demo") => Ok(SiteChoice::Demo),
+        Some(s) => match s.strip_prefix("site:") {
+            Some(seed) => seed
+                .parse()
+                .map(SiteChoice::Seed)
+                .map_err(|e| anyhow::anyhow!("source {s:?}: the seed is not a number ({e})")),
+            None => anyhow::bail!(
+                "source {s:?}: the workstation opens `demo` or `site:SEED` (recordings are not opened in the window yet; `sitescan info {s}` describes one)"
+            ),
+        },
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -138,12 +175,19 @@ enum RobotArg {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        None => {
-            // The workstation is not built yet: show what the command line can do.
+        None if !has_display() => {
             let _ = Cli::command().print_help();
             println!();
-            Ok(())
+            Err(anyhow::anyhow!(
+                "no display to open the workstation on (DISPLAY and WAYLAND_DISPLAY are unset): use a command above, or run it under Xvfb (tests/screenshot_xvfb.sh)"
+            ))
         }
+        None => parse_source(cli.source.as_deref()).and_then(|site| {
+            sitescan_workstation::ui::run(sitescan_workstation::ui::RunOptions {
+                site,
+                screenshot: cli.screenshot.map(|p| (p, cli.after_secs)),
+            })
+        }),
         Some(Command::Info {
             file,
             json,
