@@ -29,7 +29,10 @@ fn help_lists_the_commands_and_the_screenshot_option() {
     let out = sitescan(&["--help"]);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("info") && text.contains("--screenshot"), "{text}");
+    assert!(
+        text.contains("info") && text.contains("--screenshot"),
+        "{text}"
+    );
 }
 
 #[test]

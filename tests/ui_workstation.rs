@@ -71,8 +71,17 @@ fn scaffold_status(app: &WorkstationApp, id: u32) -> Option<Status> {
 #[test]
 fn approve_and_reject_buttons_reach_the_mission() {
     let mut h = harness();
-    advance_until(&mut h, 400, "two scaffolds detected", |a| a.view.scaffolds.len() >= 2);
-    let ids: Vec<u32> = h.state().view.scaffolds.iter().map(|r| r.scaffold.id).take(2).collect();
+    advance_until(&mut h, 400, "two scaffolds detected", |a| {
+        a.view.scaffolds.len() >= 2
+    });
+    let ids: Vec<u32> = h
+        .state()
+        .view
+        .scaffolds
+        .iter()
+        .map(|r| r.scaffold.id)
+        .take(2)
+        .collect();
     let (a, b) = (ids[0], ids[1]);
     assert_eq!(scaffold_status(h.state(), a), Some(Status::Detected));
 
@@ -83,12 +92,24 @@ fn approve_and_reject_buttons_reach_the_mission() {
     advance(&mut h, 1);
 
     let app = h.state();
-    assert!(app.sent.iter().any(|c| c.action == Action::Approve { scaffold: a }));
-    assert!(app.sent.iter().any(|c| c.action == Action::Reject { scaffold: b }));
+    assert!(
+        app.sent
+            .iter()
+            .any(|c| c.action == Action::Approve { scaffold: a })
+    );
+    assert!(
+        app.sent
+            .iter()
+            .any(|c| c.action == Action::Reject { scaffold: b })
+    );
     // The statuses the table shows come back from the mission's registry.
     assert_eq!(scaffold_status(app, a), Some(Status::Approved));
     assert_eq!(scaffold_status(app, b), Some(Status::Rejected));
-    assert!(app.view.acks.iter().filter(|(_, ok, _)| *ok).count() >= 2, "{:?}", app.view.acks);
+    assert!(
+        app.view.acks.iter().filter(|(_, ok, _)| *ok).count() >= 2,
+        "{:?}",
+        app.view.acks
+    );
 }
 
 #[test]
@@ -114,13 +135,20 @@ fn a_click_on_the_bev_selects_that_scaffold_in_the_table() {
 #[test]
 fn a_goal_clicked_on_the_bev_becomes_the_robots_next_goal() {
     let mut h = harness();
-    advance_until(&mut h, 200, "a pose and a BEV", |a| a.view.pose.is_some() && a.view.bev.is_some());
+    advance_until(&mut h, 200, "a pose and a BEV", |a| {
+        a.view.pose.is_some() && a.view.bev.is_some()
+    });
     let pose = h.state().view.pose.expect("pose");
     let (gx, gy) = (pose.translation.x + 4.0, pose.translation.y);
     h.get_by_label("set goal by click (G)").click();
     h.run_steps(2);
     assert!(h.state().shared.picking_goal);
-    let pos = h.state().panels.bev.screen_of(gx, gy).expect("the BEV was drawn");
+    let pos = h
+        .state()
+        .panels
+        .bev
+        .screen_of(gx, gy)
+        .expect("the BEV was drawn");
     click_at(&mut h, pos);
     assert!(!h.state().shared.picking_goal, "one click sets one goal");
     let sent = h
@@ -133,7 +161,10 @@ fn a_goal_clicked_on_the_bev_becomes_the_robots_next_goal() {
         })
         .expect("a SetGoal was sent");
     // Within a BEV pixel or two of where the click was.
-    assert!((sent.0 - gx).abs() < 0.2 && (sent.1 - gy).abs() < 0.2, "{sent:?} vs ({gx}, {gy})");
+    assert!(
+        (sent.0 - gx).abs() < 0.2 && (sent.1 - gy).abs() < 0.2,
+        "{sent:?} vs ({gx}, {gy})"
+    );
     advance_until(&mut h, 200, "the robot going to the goal", |a| {
         matches!(a.view.state, MissionState::GoingToGoal { .. })
     });
@@ -141,12 +172,21 @@ fn a_goal_clicked_on_the_bev_becomes_the_robots_next_goal() {
         unreachable!("checked above");
     };
     assert!((x_m - sent.0).abs() < 1e-9 && (y_m - sent.1).abs() < 1e-9);
-    let last_waypoint = h.state().view.robot_commands.iter().rev().find_map(|c| match c {
-        RobotCommand::FollowWaypoints { waypoints_m, .. } => waypoints_m.last().copied(),
-        _ => None,
-    });
+    let last_waypoint = h
+        .state()
+        .view
+        .robot_commands
+        .iter()
+        .rev()
+        .find_map(|c| match c {
+            RobotCommand::FollowWaypoints { waypoints_m, .. } => waypoints_m.last().copied(),
+            _ => None,
+        });
     let w = last_waypoint.expect("the robot was sent waypoints");
-    assert!((w.x - sent.0).hypot(w.y - sent.1) < 0.5, "path ends at the goal: {w:?}");
+    assert!(
+        (w.x - sent.0).hypot(w.y - sent.1) < 0.5,
+        "path ends at the goal: {w:?}"
+    );
 }
 
 #[test]
@@ -156,7 +196,12 @@ fn teleop_keys_drive_only_while_the_deadman_is_held_and_releasing_it_stops() {
     // W without the dead-man: nothing goes out.
     h.key_down(Key::W);
     h.run_steps(3);
-    assert!(!h.state().sent.iter().any(|c| matches!(c.action, Action::Teleop { .. })));
+    assert!(
+        !h.state()
+            .sent
+            .iter()
+            .any(|c| matches!(c.action, Action::Teleop { .. }))
+    );
     // Space held: forward twists.
     h.key_down(Key::Space);
     h.run_steps(3);
@@ -169,14 +214,26 @@ fn teleop_keys_drive_only_while_the_deadman_is_held_and_releasing_it_stops() {
             _ => None,
         })
         .collect();
-    assert!(!forward.is_empty() && forward.iter().all(|&v| v > 0.1), "{forward:?}");
+    assert!(
+        !forward.is_empty() && forward.iter().all(|&v| v > 0.1),
+        "{forward:?}"
+    );
     advance(&mut h, 1);
     assert_eq!(h.state().view.state, MissionState::Teleop);
-    let moving = h.state().view.robot_commands.iter().rev().find_map(|c| match c {
-        RobotCommand::Velocity(t) => Some(t.linear_mps.x),
-        _ => None,
-    });
-    assert!(moving.is_some_and(|v| v > 0.1), "the robot was told to walk: {moving:?}");
+    let moving = h
+        .state()
+        .view
+        .robot_commands
+        .iter()
+        .rev()
+        .find_map(|c| match c {
+            RobotCommand::Velocity(t) => Some(t.linear_mps.x),
+            _ => None,
+        });
+    assert!(
+        moving.is_some_and(|v| v > 0.1),
+        "the robot was told to walk: {moving:?}"
+    );
 
     // Release the dead-man (W still held): one zero twist, and the robot stops.
     h.key_up(Key::Space);
@@ -191,11 +248,17 @@ fn teleop_keys_drive_only_while_the_deadman_is_held_and_releasing_it_stops() {
     h.run_steps(5);
     assert_eq!(h.state().sent.len(), sent_before, "no twist while released");
     advance(&mut h, 1);
-    let stopped = h.state().view.robot_commands.iter().rev().find_map(|c| match c {
-        RobotCommand::Velocity(t) => Some(t.linear_mps.norm() == 0.0),
-        RobotCommand::Stop => Some(true),
-        _ => None,
-    });
+    let stopped = h
+        .state()
+        .view
+        .robot_commands
+        .iter()
+        .rev()
+        .find_map(|c| match c {
+            RobotCommand::Velocity(t) => Some(t.linear_mps.norm() == 0.0),
+            RobotCommand::Stop => Some(true),
+            _ => None,
+        });
     assert_eq!(stopped, Some(true), "the robot was told to stop");
     h.key_up(Key::W);
 }
@@ -207,7 +270,12 @@ fn escape_is_the_emergency_stop() {
     h.key_press(Key::Escape);
     h.run_steps(2);
     advance(&mut h, 1);
-    assert!(h.state().sent.iter().any(|c| c.action == Action::EmergencyStop));
+    assert!(
+        h.state()
+            .sent
+            .iter()
+            .any(|c| c.action == Action::EmergencyStop)
+    );
     assert_eq!(h.state().view.state, MissionState::Stopped);
 }
 
@@ -218,10 +286,18 @@ fn a_static_map_uploads_no_bytes_and_a_growing_one_only_its_new_points() {
     h.render().expect("renders");
     let counter = |h: &Harness<'static, WorkstationApp>| h.state().upload_counter().point_bytes();
     let after_first = counter(&h);
-    assert_eq!(after_first, h.state().view.map_points as u64 * 16, "every point once, 16 B each");
+    assert_eq!(
+        after_first,
+        h.state().view.map_points as u64 * 16,
+        "every point once, 16 B each"
+    );
     h.render().expect("renders");
     h.render().expect("renders");
-    assert_eq!(counter(&h), after_first, "nothing uploaded while the map is unchanged");
+    assert_eq!(
+        counter(&h),
+        after_first,
+        "nothing uploaded while the map is unchanged"
+    );
     let before = h.state().view.map_points;
     advance_until(&mut h, 100, "the map grows", |a| a.view.map_points > before);
     h.render().expect("renders");
@@ -232,7 +308,9 @@ fn a_static_map_uploads_no_bytes_and_a_growing_one_only_its_new_points() {
 #[test]
 fn the_workstation_on_the_demo_site_looks_as_reviewed() {
     let mut h = harness();
-    advance_until(&mut h, 400, "scaffolds detected", |a| a.view.scaffolds.len() >= 2);
+    advance_until(&mut h, 400, "scaffolds detected", |a| {
+        a.view.scaffolds.len() >= 2
+    });
     advance(&mut h, 10);
     h.snapshot("workstation_demo_site");
 }

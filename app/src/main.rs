@@ -43,7 +43,9 @@ fn has_display() -> bool {
 }
 
 /// The workstation's source from the command line.
-fn parse_source(source: Option<&str>) -> anyhow::Result<sitescan_workstation::ui::live::SiteChoice> {
+fn parse_source(
+    source: Option<&str>,
+) -> anyhow::Result<sitescan_workstation::ui::live::SiteChoice> {
     use sitescan_workstation::ui::live::SiteChoice;
     match source {
         None | Some("demo") => Ok(SiteChoice::Demo),

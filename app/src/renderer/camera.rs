@@ -101,7 +101,12 @@ impl OrbitCamera {
     /// eye.
     pub fn project(&self, point_in_world: [f32; 3], size_px: [f32; 2]) -> Option<[f32; 2]> {
         let m = self.clip_from_world(size_px[0] / size_px[1].max(1.0));
-        let p = m * nalgebra::Vector4::new(point_in_world[0], point_in_world[1], point_in_world[2], 1.0);
+        let p = m * nalgebra::Vector4::new(
+            point_in_world[0],
+            point_in_world[1],
+            point_in_world[2],
+            1.0,
+        );
         if p.w <= 1e-6 {
             return None;
         }
@@ -143,7 +148,10 @@ mod tests {
             ..OrbitCamera::default()
         };
         let p = cam.project([3.0, -2.0, 1.0], [800.0, 600.0]).unwrap();
-        assert!((p[0] - 400.0).abs() < 0.01 && (p[1] - 300.0).abs() < 0.01, "{p:?}");
+        assert!(
+            (p[0] - 400.0).abs() < 0.01 && (p[1] - 300.0).abs() < 0.01,
+            "{p:?}"
+        );
     }
 
     #[test]
@@ -154,7 +162,10 @@ mod tests {
         let g = cam.ground_point([100.0, 350.0], size, 0.0).unwrap();
         assert!(g[2].abs() < 1e-3);
         let p = cam.project(g, size).unwrap();
-        assert!((p[0] - 100.0).abs() < 0.05 && (p[1] - 350.0).abs() < 0.05, "{p:?}");
+        assert!(
+            (p[0] - 100.0).abs() < 0.05 && (p[1] - 350.0).abs() < 0.05,
+            "{p:?}"
+        );
     }
 
     #[test]
@@ -165,7 +176,13 @@ mod tests {
         let centre = cam.project([0.0, 0.0, 0.0], size).unwrap();
         let north = cam.project([0.0, 5.0, 0.0], size).unwrap();
         let east = cam.project([5.0, 0.0, 0.0], size).unwrap();
-        assert!(north[1] < centre[1] - 10.0, "north is up: {north:?} vs {centre:?}");
-        assert!(east[0] > centre[0] + 10.0, "east is right: {east:?} vs {centre:?}");
+        assert!(
+            north[1] < centre[1] - 10.0,
+            "north is up: {north:?} vs {centre:?}"
+        );
+        assert!(
+            east[0] > centre[0] + 10.0,
+            "east is right: {east:?} vs {centre:?}"
+        );
     }
 }

@@ -272,7 +272,11 @@ impl GpuScene {
     /// Installs a scene into an egui_wgpu render state (once, at start-up).
     pub fn install(render_state: &egui_wgpu::RenderState, counter: Arc<UploadCounter>) {
         let scene = GpuScene::new(&render_state.device, render_state.target_format, counter);
-        render_state.renderer.write().callback_resources.insert(scene);
+        render_state
+            .renderer
+            .write()
+            .callback_resources
+            .insert(scene);
     }
 
     /// Points on the GPU.

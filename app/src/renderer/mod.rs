@@ -126,7 +126,12 @@ pub fn push_box(
     for i in 0..4 {
         let (u0, v0) = ring[i];
         let (u1, v1) = ring[(i + 1) % 4];
-        push_segment(lines, corner(u0, v0, base_z_m), corner(u1, v1, base_z_m), color);
+        push_segment(
+            lines,
+            corner(u0, v0, base_z_m),
+            corner(u1, v1, base_z_m),
+            color,
+        );
         push_segment(lines, corner(u0, v0, top), corner(u1, v1, top), color);
         push_segment(lines, corner(u0, v0, base_z_m), corner(u0, v0, top), color);
     }

@@ -7,6 +7,7 @@
 use eframe::egui;
 use egui_tiles::{Container, Linear, LinearDir, Tile, TileId, Tiles, Tree, UiResponse};
 
+use super::panels::Shared;
 use super::panels::bev::BevPanel;
 use super::panels::log::LogPanel;
 use super::panels::map3d::Map3dPanel;
@@ -14,7 +15,6 @@ use super::panels::plan::PlanPanel;
 use super::panels::plots::PlotsPanel;
 use super::panels::scaffolds::ScaffoldPanel;
 use super::panels::teleop::TeleopPanel;
-use super::panels::Shared;
 use super::view::MissionView;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -93,21 +93,41 @@ pub fn default_tree() -> Tree<Pane> {
     let plots = tiles.insert_pane(Pane::Plots);
     let log = tiles.insert_pane(Pane::Log);
     let bottom_left = tiles.insert_tab_tile(vec![plots, log]);
-    let left = linear(&mut tiles, LinearDir::Vertical, &[(map, 0.7), (bottom_left, 0.3)]);
+    let left = linear(
+        &mut tiles,
+        LinearDir::Vertical,
+        &[(map, 0.7), (bottom_left, 0.3)],
+    );
     let bev = tiles.insert_pane(Pane::Bev);
     let plan = tiles.insert_pane(Pane::Plan);
     let teleop = tiles.insert_pane(Pane::Teleop);
     let steer = tiles.insert_tab_tile(vec![plan, teleop]);
-    let top_right = linear(&mut tiles, LinearDir::Horizontal, &[(bev, 0.6), (steer, 0.4)]);
+    let top_right = linear(
+        &mut tiles,
+        LinearDir::Horizontal,
+        &[(bev, 0.6), (steer, 0.4)],
+    );
     let table = tiles.insert_pane(Pane::Scaffolds);
-    let right = linear(&mut tiles, LinearDir::Vertical, &[(top_right, 0.6), (table, 0.4)]);
-    let root = linear(&mut tiles, LinearDir::Horizontal, &[(left, 0.5), (right, 0.5)]);
+    let right = linear(
+        &mut tiles,
+        LinearDir::Vertical,
+        &[(top_right, 0.6), (table, 0.4)],
+    );
+    let root = linear(
+        &mut tiles,
+        LinearDir::Horizontal,
+        &[(left, 0.5), (right, 0.5)],
+    );
     Tree::new(egui::Id::unique("sitescan layout"), root, tiles)
 }
 
 /// Whether every pane is in the tree (a stored layout from an older version may lack one).
 pub fn has_every_pane(tree: &Tree<Pane>) -> bool {
-    Pane::ALL.iter().all(|p| tree.tiles.iter().any(|(_, t)| matches!(t, Tile::Pane(q) if q == p)))
+    Pane::ALL.iter().all(|p| {
+        tree.tiles
+            .iter()
+            .any(|(_, t)| matches!(t, Tile::Pane(q) if q == p))
+    })
 }
 
 /// Draws panes with their panels.
@@ -120,15 +140,17 @@ pub struct Behavior<'a> {
 impl egui_tiles::Behavior<Pane> for Behavior<'_> {
     fn pane_ui(&mut self, ui: &mut egui::Ui, _tile_id: TileId, pane: &mut Pane) -> UiResponse {
         let (view, shared) = (self.view, &mut *self.shared);
-        egui::Frame::new().inner_margin(4.0).show(ui, |ui| match pane {
-            Pane::Map3d => self.panels.map3d.ui(ui, view, shared),
-            Pane::Bev => self.panels.bev.ui(ui, view, shared),
-            Pane::Scaffolds => self.panels.scaffolds.ui(ui, view, shared),
-            Pane::Plan => self.panels.plan.ui(ui, view, shared),
-            Pane::Teleop => self.panels.teleop.ui(ui, view, shared),
-            Pane::Plots => self.panels.plots.ui(ui, view),
-            Pane::Log => self.panels.log.ui(ui, view),
-        });
+        egui::Frame::new()
+            .inner_margin(4.0)
+            .show(ui, |ui| match pane {
+                Pane::Map3d => self.panels.map3d.ui(ui, view, shared),
+                Pane::Bev => self.panels.bev.ui(ui, view, shared),
+                Pane::Scaffolds => self.panels.scaffolds.ui(ui, view, shared),
+                Pane::Plan => self.panels.plan.ui(ui, view, shared),
+                Pane::Teleop => self.panels.teleop.ui(ui, view, shared),
+                Pane::Plots => self.panels.plots.ui(ui, view),
+                Pane::Log => self.panels.log.ui(ui, view),
+            });
         UiResponse::None
     }
 

@@ -22,8 +22,8 @@ use sitescan_core::sim::lidar::ColumnBlock;
 use sitescan_core::sim::{ColumnRunner, Site};
 use sitescan_core::types::{Pose2, RobotCommand};
 
-use super::closed_loop_stand_in::{ClosedLoop, ClosedLoopConfig, LoopStep};
 use crate::renderer::GpuPoint;
+use sitescan_core::closed_loop::{ClosedLoop, ClosedLoopConfig, LoopStep};
 
 /// The BEV image is made again at most this often (simulated): the composite of a 60 m region
 /// is 1.4 M pixels, a few milliseconds to make and to upload, and the detector runs at 1 Hz.
@@ -49,7 +49,9 @@ impl SiteChoice {
     pub fn make(self) -> Site {
         match self {
             SiteChoice::Demo => Site::demo(),
-            SiteChoice::Seed(seed) => Site::generate(seed, &sitescan_core::sim::SiteConfig::default()),
+            SiteChoice::Seed(seed) => {
+                Site::generate(seed, &sitescan_core::sim::SiteConfig::default())
+            }
         }
     }
 
@@ -156,14 +158,7 @@ impl<'a> Driver<'a> {
 
     /// An update with what is pending, without stepping (after a command while paused).
     pub fn flush(&mut self) -> Update {
-        self.publish(
-            LoopStep {
-                sim_events: Vec::new(),
-                clouds_in_map: Vec::new(),
-                events: Vec::new(),
-            },
-            0.0,
-        )
+        self.publish(LoopStep::default(), 0.0)
     }
 
     fn publish(&mut self, step: LoopStep, step_ms: f64) -> Update {
@@ -202,7 +197,11 @@ impl<'a> Driver<'a> {
         for e in events {
             match e {
                 Event::StateChanged { from, to, reason } => {
-                    log.push(format!("{time_s:7.1} s  {} -> {}: {reason}", state_name(&from), state_name(&to)));
+                    log.push(format!(
+                        "{time_s:7.1} s  {} -> {}: {reason}",
+                        state_name(&from),
+                        state_name(&to)
+                    ));
                 }
                 Event::Ack {
                     id,
@@ -276,7 +275,9 @@ pub fn state_name(state: &MissionState) -> String {
         MissionState::Approaching { viewpoint } => {
             format!("approaching scaffold {}", viewpoint.scaffold_id)
         }
-        MissionState::Scanning { viewpoint } => format!("scanning scaffold {}", viewpoint.scaffold_id),
+        MissionState::Scanning { viewpoint } => {
+            format!("scanning scaffold {}", viewpoint.scaffold_id)
+        }
         MissionState::Teleop => "TELEOP".into(),
         MissionState::Paused => "PAUSED".into(),
         MissionState::Stopped => "EMERGENCY STOP".into(),
@@ -285,7 +286,7 @@ pub fn state_name(state: &MissionState) -> String {
 }
 
 /// What the UI sends the worker.
-enum Control {
+pub enum Control {
     Command(OperatorCommand),
     /// Simulated seconds per wall second (0: hold the simulation).
     Speed(f64),

@@ -9,8 +9,6 @@
 //! W A S D / arrows, P pause / resume, R replan, G pick a goal on the map, T top view,
 //! F follow the robot, Ctrl+Shift+L reset the layout.
 
-#[allow(clippy::all, dead_code)]
-mod closed_loop_stand_in;
 pub mod layout;
 pub mod live;
 pub mod panels;
@@ -90,7 +88,12 @@ pub struct WorkstationApp {
 
 impl WorkstationApp {
     /// The app on a source, installing the 3D renderer into the render state.
-    pub fn new(cc: &eframe::CreationContext<'_>, source: LiveSource, source_label: String, persist: bool) -> Self {
+    pub fn new(
+        cc: &eframe::CreationContext<'_>,
+        source: LiveSource,
+        source_label: String,
+        persist: bool,
+    ) -> Self {
         let counter = UploadCounter::shared();
         match &cc.wgpu_render_state {
             Some(rs) => GpuScene::install(rs, counter.clone()),
@@ -222,7 +225,11 @@ impl WorkstationApp {
             });
             ui.menu_button("Simulation", |ui| {
                 for speed in [0.0, 0.5, 1.0, 2.0, 5.0] {
-                    let label = if speed == 0.0 { "hold".to_string() } else { format!("{speed}x real time") };
+                    let label = if speed == 0.0 {
+                        "hold".to_string()
+                    } else {
+                        format!("{speed}x real time")
+                    };
                     if ui.radio_value(&mut self.sim_speed, speed, label).clicked() {
                         self.source.set_speed(self.sim_speed);
                     }
@@ -242,7 +249,11 @@ impl WorkstationApp {
                 MissionState::Teleop | MissionState::Paused => Color32::from_rgb(255, 170, 0),
                 _ => ui.visuals().strong_text_color(),
             };
-            ui.label(RichText::new(format!("robot: {}", state_name(&self.view.state))).strong().color(state_color));
+            ui.label(
+                RichText::new(format!("robot: {}", state_name(&self.view.state)))
+                    .strong()
+                    .color(state_color),
+            );
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
                 emergency_stop_button(ui, &mut self.shared);
                 if self.view.state.is_held() && ui.button("resume").clicked() {
@@ -259,13 +270,21 @@ impl WorkstationApp {
             ui.label(format!("robot: {}", state_name(&self.view.state)));
             ui.separator();
             let t = self.view.time_s;
-            ui.label(format!("mission time {:02}:{:04.1}", (t / 60.0).floor(), t % 60.0));
+            ui.label(format!(
+                "mission time {:02}:{:04.1}",
+                (t / 60.0).floor(),
+                t % 60.0
+            ));
             ui.separator();
             ui.label(format!("map {} points", self.view.map_points));
             ui.separator();
             ui.label(format!("{} scaffolds", self.view.scaffolds.len()));
             ui.separator();
-            let fps = if self.frame_ms > 0.0 { 1000.0 / self.frame_ms } else { 0.0 };
+            let fps = if self.frame_ms > 0.0 {
+                1000.0 / self.frame_ms
+            } else {
+                0.0
+            };
             ui.label(format!("{fps:.0} fps"));
             ui.separator();
             ui.label(format!(
@@ -303,14 +322,19 @@ impl WorkstationApp {
 fn write_png(path: &std::path::Path, image: &egui::ColorImage) -> anyhow::Result<()> {
     use anyhow::Context;
     let [w, h] = image.size;
-    let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let file =
+        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
     encoder.set_color(png::ColorType::Rgba);
     encoder.set_depth(png::BitDepth::Eight);
     let mut writer = encoder
         .write_header()
         .with_context(|| format!("writing {}", path.display()))?;
-    let bytes: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_srgba_unmultiplied()).collect();
+    let bytes: Vec<u8> = image
+        .pixels
+        .iter()
+        .flat_map(|c| c.to_srgba_unmultiplied())
+        .collect();
     writer
         .write_image_data(&bytes)
         .with_context(|| format!("writing {}", path.display()))?;
@@ -394,7 +418,11 @@ pub fn run(options: RunOptions) -> anyhow::Result<()> {
             let source = LiveSource::spawn(site, move || ctx.request_repaint());
             let mut app = WorkstationApp::new(cc, source, site.label(), persist);
             if let Some((path, after_s)) = screenshot {
-                app = app.with_screenshot(ScreenshotPlan { path, after_s, result });
+                app = app.with_screenshot(ScreenshotPlan {
+                    path,
+                    after_s,
+                    result,
+                });
             }
             Ok(Box::new(app))
         }),
@@ -404,7 +432,10 @@ pub fn run(options: RunOptions) -> anyhow::Result<()> {
         let taken = screenshot_result.lock().ok().and_then(|mut s| s.take());
         match taken {
             Some(r) => r?,
-            None => anyhow::bail!("the window closed before the screenshot {} was taken", path.display()),
+            None => anyhow::bail!(
+                "the window closed before the screenshot {} was taken",
+                path.display()
+            ),
         }
     }
     Ok(())

@@ -181,7 +181,8 @@ impl MissionView {
             .iter()
             .filter(|s| footprint_contains(&s.scaffold.footprint, x_m, y_m, 0.3))
             .min_by(|a, b| {
-                let area = |s: &ScaffoldRow| s.scaffold.footprint.length_m * s.scaffold.footprint.depth_m;
+                let area =
+                    |s: &ScaffoldRow| s.scaffold.footprint.length_m * s.scaffold.footprint.depth_m;
                 area(a).total_cmp(&area(b))
             })
             .map(|s| s.scaffold.id)
@@ -230,7 +231,10 @@ mod tests {
             yaw_rad: std::f64::consts::FRAC_PI_2,
         };
         assert!(footprint_contains(&f, 5.0, 5.0, 0.0));
-        assert!(footprint_contains(&f, 5.0, 9.5, 0.0), "along the long axis (north)");
+        assert!(
+            footprint_contains(&f, 5.0, 9.5, 0.0),
+            "along the long axis (north)"
+        );
         assert!(!footprint_contains(&f, 9.5, 5.0, 0.0), "across it (east)");
     }
 }

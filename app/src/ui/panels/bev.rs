@@ -95,9 +95,9 @@ impl BevPanel {
                 PixelFormat::Rgb8 => egui::ColorImage::from_rgb(size, &img.pixels),
                 PixelFormat::Gray8 => egui::ColorImage::from_gray(size, &img.pixels),
             };
-            let handle = ui
-                .ctx()
-                .load_texture("sitescan bev", color, egui::TextureOptions::NEAREST);
+            let handle =
+                ui.ctx()
+                    .load_texture("sitescan bev", color, egui::TextureOptions::NEAREST);
             self.texture = Some((view.bev_version, handle));
             self.texture_uploads += 1;
         }
@@ -158,7 +158,13 @@ impl BevPanel {
         }
     }
 
-    fn overlay(&self, painter: &egui::Painter, place: &Placement, view: &MissionView, shared: &Shared) {
+    fn overlay(
+        &self,
+        painter: &egui::Painter,
+        place: &Placement,
+        view: &MissionView,
+        shared: &Shared,
+    ) {
         let font = egui::FontId::proportional(13.0);
         if self.show_detections {
             for d in &view.detections {
@@ -166,7 +172,10 @@ impl BevPanel {
                     .iter()
                     .map(|&(x, y)| place.to_screen(x, y))
                     .collect();
-                painter.add(egui::Shape::closed_line(pts, Stroke::new(1.0, Color32::WHITE)));
+                painter.add(egui::Shape::closed_line(
+                    pts,
+                    Stroke::new(1.0, Color32::WHITE),
+                ));
             }
         }
         for s in &view.scaffolds {
@@ -178,9 +187,15 @@ impl BevPanel {
                 .map(|&(x, y)| place.to_screen(x, y))
                 .collect();
             let width = if selected { 3.5 } else { 2.0 };
-            painter.add(egui::Shape::closed_line(pts.clone(), Stroke::new(width, color)));
+            painter.add(egui::Shape::closed_line(
+                pts.clone(),
+                Stroke::new(width, color),
+            ));
             if selected {
-                painter.add(egui::Shape::closed_line(pts, Stroke::new(1.0, Color32::WHITE)));
+                painter.add(egui::Shape::closed_line(
+                    pts,
+                    Stroke::new(1.0, Color32::WHITE),
+                ));
             }
             let at = place.to_screen(f.center_x_m, f.center_y_m);
             let text = format!(
@@ -200,7 +215,10 @@ impl BevPanel {
             .map(|p| place.to_screen(p.x, p.y))
             .collect();
         if path.len() >= 2 {
-            painter.add(egui::Shape::line(path, Stroke::new(2.0, Color32::from_rgb(0, 200, 255))));
+            painter.add(egui::Shape::line(
+                path,
+                Stroke::new(2.0, Color32::from_rgb(0, 200, 255)),
+            ));
         }
         for v in &view.tour {
             let c = place.to_screen(v.position_in_map.x, v.position_in_map.y);
@@ -212,7 +230,10 @@ impl BevPanel {
             .map(|p| place.to_screen(f64::from(p[0]), f64::from(p[1])))
             .collect();
         if traj.len() >= 2 {
-            painter.add(egui::Shape::line(traj, Stroke::new(1.0, Color32::from_white_alpha(160))));
+            painter.add(egui::Shape::line(
+                traj,
+                Stroke::new(1.0, Color32::from_white_alpha(160)),
+            ));
         }
         if let Some(g) = view.goal {
             let c = place.to_screen(g.x, g.y);
@@ -225,7 +246,11 @@ impl BevPanel {
             let yaw = pose.rotation.angle() as f32;
             let robot = Color32::from_rgb(255, 140, 0);
             painter.circle(c, 6.0, robot, Stroke::new(1.5, Color32::BLACK));
-            painter.arrow(c, Vec2::new(yaw.cos(), -yaw.sin()) * 16.0, Stroke::new(2.5, robot));
+            painter.arrow(
+                c,
+                Vec2::new(yaw.cos(), -yaw.sin()) * 16.0,
+                Stroke::new(2.5, robot),
+            );
         }
     }
 }

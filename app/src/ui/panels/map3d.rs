@@ -10,7 +10,9 @@ use eframe::egui::{self, Color32, Pos2, Sense, Stroke, Vec2};
 use sitescan_core::scaffold::Status;
 
 use super::{Shared, status_color};
-use crate::renderer::{LineVertex, OrbitCamera, SceneCallback, SceneFrame, push_box, push_polyline, push_segment};
+use crate::renderer::{
+    LineVertex, OrbitCamera, SceneCallback, SceneFrame, push_box, push_polyline, push_segment,
+};
 use crate::ui::view::MissionView;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -108,10 +110,11 @@ impl Map3dPanel {
             lines: self.lines.clone(),
             lines_version: self.lines_version,
         };
-        ui.painter().add(eframe::egui_wgpu::Callback::new_paint_callback(
-            rect,
-            SceneCallback(frame),
-        ));
+        ui.painter()
+            .add(eframe::egui_wgpu::Callback::new_paint_callback(
+                rect,
+                SceneCallback(frame),
+            ));
         self.overlay_ui(ui, rect, view, shared);
 
         // Click: a goal (when picking one) or a scaffold.
@@ -119,7 +122,10 @@ impl Map3dPanel {
             && let Some(pos) = response.interact_pointer_pos()
         {
             let at = [pos.x - rect.min.x, pos.y - rect.min.y];
-            if let Some(g) = self.camera.ground_point(at, [rect.width(), rect.height()], 0.0) {
+            if let Some(g) = self
+                .camera
+                .ground_point(at, [rect.width(), rect.height()], 0.0)
+            {
                 shared.click_on_map(view, f64::from(g[0]), f64::from(g[1]));
             }
         }
@@ -208,15 +214,25 @@ impl Map3dPanel {
         if self.show_labels {
             for s in &view.scaffolds {
                 let f = &s.scaffold.footprint;
-                let top = [f.center_x_m as f32, f.center_y_m as f32, s.scaffold.height_m as f32 + 0.5];
+                let top = [
+                    f.center_x_m as f32,
+                    f.center_y_m as f32,
+                    s.scaffold.height_m as f32 + 0.5,
+                ];
                 if let Some(pos) = to_screen(top) {
                     let color = status_color(s.scaffold.status);
                     let text = format!("#{} {}", s.scaffold.id, status_word(s.scaffold.status));
-                    let galley = painter.layout_no_wrap(text, egui::FontId::proportional(13.0), color);
+                    let galley =
+                        painter.layout_no_wrap(text, egui::FontId::proportional(13.0), color);
                     let r = egui::Rect::from_center_size(pos, galley.size() + Vec2::splat(6.0));
                     painter.rect_filled(r, 3.0, Color32::from_black_alpha(170));
                     if shared.selected == Some(s.scaffold.id) {
-                        painter.rect_stroke(r, 3.0, Stroke::new(1.5, Color32::WHITE), egui::StrokeKind::Outside);
+                        painter.rect_stroke(
+                            r,
+                            3.0,
+                            Stroke::new(1.5, Color32::WHITE),
+                            egui::StrokeKind::Outside,
+                        );
                     }
                     painter.galley(r.min + Vec2::splat(3.0), galley, color);
                 }
@@ -243,7 +259,9 @@ impl Map3dPanel {
         }
         if view.state.is_held() {
             let text = match view.state {
-                sitescan_core::mission::MissionState::Teleop => "TELEOP: autonomy yields to the operator",
+                sitescan_core::mission::MissionState::Teleop => {
+                    "TELEOP: autonomy yields to the operator"
+                }
                 sitescan_core::mission::MissionState::Paused => "PAUSED",
                 _ => "EMERGENCY STOP",
             };

@@ -36,9 +36,9 @@ impl Shared {
     pub fn click_on_map(&mut self, view: &MissionView, x_m: f64, y_m: f64) {
         if self.picking_goal {
             self.picking_goal = false;
-            let yaw_rad = view
-                .pose
-                .map_or(0.0, |p| (y_m - p.translation.y).atan2(x_m - p.translation.x));
+            let yaw_rad = view.pose.map_or(0.0, |p| {
+                (y_m - p.translation.y).atan2(x_m - p.translation.x)
+            });
             self.outbox.push(Action::SetGoal { x_m, y_m, yaw_rad });
         } else {
             self.selected = view.scaffold_at(x_m, y_m);

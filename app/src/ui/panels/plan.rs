@@ -15,8 +15,12 @@ pub struct PlanPanel;
 
 /// The big red button (also in the top bar, and on Esc).
 pub fn emergency_stop_button(ui: &mut egui::Ui, shared: &mut Shared) {
-    let button = egui::Button::new(RichText::new("  EMERGENCY STOP (Esc)  ").strong().color(Color32::WHITE))
-        .fill(Color32::from_rgb(200, 30, 30));
+    let button = egui::Button::new(
+        RichText::new("  EMERGENCY STOP (Esc)  ")
+            .strong()
+            .color(Color32::WHITE),
+    )
+    .fill(Color32::from_rgb(200, 30, 30));
     if ui.add(button).clicked() {
         shared.outbox.push(Action::EmergencyStop);
     }
@@ -54,7 +58,10 @@ impl PlanPanel {
         emergency_stop_button(ui, shared);
         ui.separator();
         match view.goal {
-            Some(g) => ui.label(format!("operator goal: x {:.1} m, y {:.1} m (before the tour)", g.x, g.y)),
+            Some(g) => ui.label(format!(
+                "operator goal: x {:.1} m, y {:.1} m (before the tour)",
+                g.x, g.y
+            )),
             None => ui.weak("no operator goal: the robot follows the tour"),
         };
         ui.label(RichText::new(format!("tour: {} viewpoints", view.tour.len())).strong());
@@ -69,7 +76,10 @@ impl PlanPanel {
                     v.distance_m
                 );
                 let selected = shared.selected == Some(v.scaffold_id);
-                if ui.selectable_label(selected, RichText::new(text).monospace()).clicked() {
+                if ui
+                    .selectable_label(selected, RichText::new(text).monospace())
+                    .clicked()
+                {
                     shared.selected = Some(v.scaffold_id);
                 }
             }

@@ -18,7 +18,9 @@ impl PlotsPanel {
         let link = egui::Id::unique("sitescan plots x");
         let height = ((ui.available_height() - 12.0) / 4.0).max(60.0);
         let series = |f: &dyn Fn(&crate::ui::view::Sample) -> Option<f64>| -> PlotPoints<'static> {
-            s.iter().filter_map(|x| f(x).map(|y| [x.time_s, y])).collect()
+            s.iter()
+                .filter_map(|x| f(x).map(|y| [x.time_s, y]))
+                .collect()
         };
         let plot = |id: &str| {
             Plot::new(id.to_owned())
@@ -29,17 +31,35 @@ impl PlotsPanel {
                 .y_axis_min_width(40.0)
         };
         plot("map").show(ui, |p| {
-            p.line(Line::new("map points (thousands)", series(&|x| Some(x.map_points as f64 / 1e3))));
+            p.line(Line::new(
+                "map points (thousands)",
+                series(&|x| Some(x.map_points as f64 / 1e3)),
+            ));
         });
         plot("detections").show(ui, |p| {
-            p.line(Line::new("scaffolds known", series(&|x| Some(x.scaffolds as f64))));
-            p.points(Points::new("detections per run", series(&|x| x.detections.map(|d| d as f64))).radius(2.5));
+            p.line(Line::new(
+                "scaffolds known",
+                series(&|x| Some(x.scaffolds as f64)),
+            ));
+            p.points(
+                Points::new(
+                    "detections per run",
+                    series(&|x| x.detections.map(|d| d as f64)),
+                )
+                .radius(2.5),
+            );
         });
         plot("speed").show(ui, |p| {
-            p.line(Line::new("robot speed (m/s)", series(&|x| Some(x.speed_mps))));
+            p.line(Line::new(
+                "robot speed (m/s)",
+                series(&|x| Some(x.speed_mps)),
+            ));
         });
         plot("timing").show(ui, |p| {
-            p.line(Line::new("loop step (ms per 100 ms simulated)", series(&|x| (x.step_ms > 0.0).then_some(x.step_ms))));
+            p.line(Line::new(
+                "loop step (ms per 100 ms simulated)",
+                series(&|x| (x.step_ms > 0.0).then_some(x.step_ms)),
+            ));
         });
     }
 }

@@ -105,7 +105,10 @@ impl ScaffoldPanel {
             .filter(|r| r.scaffold.status == Status::Detected)
             .count();
         ui.horizontal(|ui| {
-            ui.label(format!("{} scaffolds, {waiting} waiting for approval", view.scaffolds.len()));
+            ui.label(format!(
+                "{} scaffolds, {waiting} waiting for approval",
+                view.scaffolds.len()
+            ));
             ui.separator();
             egui::ComboBox::from_id_salt("scaffold filter")
                 .selected_text(format!("show: {:?}", self.filter).to_lowercase())
@@ -165,11 +168,14 @@ impl ScaffoldPanel {
                             return;
                         };
                         let arrow = if self.sort_by == sort {
-                            if self.descending { " ⏷" } else { " ⏶" }
+                            if self.descending { " v" } else { " ^" }
                         } else {
                             ""
                         };
-                        if ui.button(RichText::new(format!("{name}{arrow}")).strong()).clicked() {
+                        if ui
+                            .button(RichText::new(format!("{name}{arrow}")).strong())
+                            .clicked()
+                        {
                             if self.sort_by == sort {
                                 self.descending = !self.descending;
                             } else {
@@ -199,7 +205,10 @@ impl ScaffoldPanel {
                             ui.label(format!("{:.1} m", s.height_m));
                         });
                         row.col(|ui| {
-                            ui.label(r.scan_distance_m.map_or("-".into(), |d| format!("{d:.1} m")));
+                            ui.label(
+                                r.scan_distance_m
+                                    .map_or("-".into(), |d| format!("{d:.1} m")),
+                            );
                         });
                         row.col(|ui| {
                             ui.label(robot_d.map_or("-".into(), |d| format!("{d:.1} m")));
@@ -208,7 +217,9 @@ impl ScaffoldPanel {
                             ui.label(s.observations.to_string());
                         });
                         row.col(|ui| {
-                            ui.label(RichText::new(status_word(s.status)).color(status_color(s.status)));
+                            ui.label(
+                                RichText::new(status_word(s.status)).color(status_color(s.status)),
+                            );
                         });
                         row.col(|ui| {
                             // The registry's legal moves: approve from detected; reject from

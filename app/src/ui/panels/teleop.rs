@@ -52,8 +52,10 @@ impl Default for TeleopPanel {
 /// Forward and turn (each -1..1) from the keys held.
 fn keys_stick(input: &egui::InputState) -> [f32; 2] {
     let held = |a: Key, b: Key| input.key_down(a) || input.key_down(b);
-    let forward = f32::from(u8::from(held(Key::W, Key::ArrowUp))) - f32::from(u8::from(held(Key::S, Key::ArrowDown)));
-    let turn = f32::from(u8::from(held(Key::A, Key::ArrowLeft))) - f32::from(u8::from(held(Key::D, Key::ArrowRight)));
+    let forward = f32::from(u8::from(held(Key::W, Key::ArrowUp)))
+        - f32::from(u8::from(held(Key::S, Key::ArrowDown)));
+    let turn = f32::from(u8::from(held(Key::A, Key::ArrowLeft)))
+        - f32::from(u8::from(held(Key::D, Key::ArrowRight)));
     [forward, turn]
 }
 
@@ -69,7 +71,11 @@ impl TeleopPanel {
             )
         });
         let deadman = deadman_key || self.pad_deadman;
-        let stick = if self.pad_deadman && stick == [0.0; 2] { self.pad } else { stick };
+        let stick = if self.pad_deadman && stick == [0.0; 2] {
+            self.pad
+        } else {
+            stick
+        };
         if deadman {
             let due = self.last_sent_at.is_none_or(|t| now - t >= SEND_PERIOD_S);
             if due || !self.driving {
@@ -101,7 +107,12 @@ impl TeleopPanel {
         ui.horizontal(|ui| {
             let (rect, response) = ui.allocate_exact_size(Vec2::splat(120.0), egui::Sense::drag());
             let painter = ui.painter_at(rect);
-            painter.rect_stroke(rect, 8.0, ui.visuals().widgets.inactive.bg_stroke, egui::StrokeKind::Inside);
+            painter.rect_stroke(
+                rect,
+                8.0,
+                ui.visuals().widgets.inactive.bg_stroke,
+                egui::StrokeKind::Inside,
+            );
             painter.circle_stroke(rect.center(), 50.0, ui.visuals().widgets.inactive.fg_stroke);
             self.pad_deadman = response.is_pointer_button_down_on();
             if let (true, Some(pos)) = (self.pad_deadman, response.interact_pointer_pos()) {
@@ -116,7 +127,11 @@ impl TeleopPanel {
                 ui.label("press and drag the pad:");
                 ui.label("the press is the dead-man");
                 if self.driving {
-                    ui.label(RichText::new("DRIVING").strong().color(egui::Color32::from_rgb(255, 170, 0)));
+                    ui.label(
+                        RichText::new("DRIVING")
+                            .strong()
+                            .color(egui::Color32::from_rgb(255, 170, 0)),
+                    );
                 } else {
                     ui.weak("not driving");
                 }
