@@ -5,8 +5,10 @@
 //! clock), so every run sees the same mission.
 
 use eframe::egui::{self, Key, Pos2};
-use egui_kittest::Harness;
+use eframe::egui_wgpu::RendererOptions;
 use egui_kittest::kittest::Queryable;
+use egui_kittest::wgpu::{WgpuTestRenderer, create_render_state, default_wgpu_setup};
+use egui_kittest::{Harness, SnapshotOptions};
 use sitescan_core::mission::{Action, MissionState};
 use sitescan_core::scaffold::Status;
 use sitescan_core::types::RobotCommand;
@@ -14,13 +16,20 @@ use sitescan_workstation::ui::WorkstationApp;
 use sitescan_workstation::ui::live::{LiveSource, SiteChoice};
 
 fn harness() -> Harness<'static, WorkstationApp> {
+    let render_state = create_render_state(default_wgpu_setup(), RendererOptions::PREDICTABLE);
+    let source = LiveSource::stepped(SiteChoice::Demo).expect("the demo site starts");
+    let ctx = egui::Context::default();
+    let app = WorkstationApp::headless(
+        &ctx,
+        Some(&render_state),
+        source,
+        "simulated demo site (stepped)".into(),
+    );
     Harness::builder()
         .with_size([1500.0, 950.0])
-        .wgpu()
-        .build_eframe(|cc| {
-            let source = LiveSource::stepped(SiteChoice::Demo).expect("the demo site starts");
-            WorkstationApp::new(cc, source, "simulated demo site (stepped)".into(), false)
-        })
+        .with_context_setup(move |c| c.set_theme(egui::Theme::Dark))
+        .renderer(WgpuTestRenderer::from_render_state(render_state))
+        .build_ui_state(|ui, app: &mut WorkstationApp| app.frame_ui(ui), app)
 }
 
 /// Steps the loop `n` times and lets the UI take the updates.
@@ -312,5 +321,7 @@ fn the_workstation_on_the_demo_site_looks_as_reviewed() {
         a.view.scaffolds.len() >= 2
     });
     advance(&mut h, 10);
-    h.snapshot("workstation_demo_site");
+    let options = SnapshotOptions::new()
+        .output_path(concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/snapshots"));
+    h.snapshot_options("workstation_demo_site", &options);
 }

@@ -121,6 +121,9 @@ pub struct Driver<'a> {
     bev_sent_at_s: f64,
     pending: Vec<Event>,
     start_ns: i64,
+    /// Whether steps are timed (not in stepped sources: what tests see must not depend on the
+    /// machine).
+    timed: bool,
 }
 
 impl<'a> Driver<'a> {
@@ -139,6 +142,7 @@ impl<'a> Driver<'a> {
             bev_sent_at_s: f64::NEG_INFINITY,
             pending: Vec::new(),
             start_ns,
+            timed: true,
         })
     }
 
@@ -152,7 +156,11 @@ impl<'a> Driver<'a> {
     pub fn step(&mut self) -> Update {
         let started = Instant::now();
         let step = self.closed_loop.step(&Parallel);
-        let step_ms = started.elapsed().as_secs_f64() * 1e3;
+        let step_ms = if self.timed {
+            started.elapsed().as_secs_f64() * 1e3
+        } else {
+            0.0
+        };
         self.publish(step, step_ms)
     }
 
@@ -338,8 +346,10 @@ impl LiveSource {
     /// the process: tests make a few).
     pub fn stepped(site: SiteChoice) -> anyhow::Result<LiveSource> {
         let site: &'static Site = Box::leak(Box::new(site.make()));
+        let mut driver = Driver::new(site)?;
+        driver.timed = false;
         Ok(LiveSource::Stepped {
-            driver: Box::new(Driver::new(site)?),
+            driver: Box::new(driver),
             queued: Vec::new(),
         })
     }

@@ -87,23 +87,52 @@ pub struct WorkstationApp {
 }
 
 impl WorkstationApp {
-    /// The app on a source, installing the 3D renderer into the render state.
+    /// The app of the window on a source, installing the 3D renderer into its render state.
     pub fn new(
         cc: &eframe::CreationContext<'_>,
         source: LiveSource,
         source_label: String,
         persist: bool,
     ) -> Self {
-        let counter = UploadCounter::shared();
-        match &cc.wgpu_render_state {
-            Some(rs) => GpuScene::install(rs, counter.clone()),
-            None => log::error!("no wgpu render state: the 3D view stays empty"),
-        }
         let stored: Option<Persisted> = if persist {
             cc.storage.and_then(|s| eframe::get_value(s, STORAGE_KEY))
         } else {
             None
         };
+        Self::with_settings(
+            &cc.egui_ctx,
+            cc.wgpu_render_state.as_ref(),
+            source,
+            source_label,
+            persist,
+            stored,
+        )
+    }
+
+    /// The app without a window (tests): default settings, nothing persisted, the 3D renderer
+    /// installed into `render_state`. Draw a frame with [`WorkstationApp::frame_ui`].
+    pub fn headless(
+        ctx: &egui::Context,
+        render_state: Option<&eframe::egui_wgpu::RenderState>,
+        source: LiveSource,
+        source_label: String,
+    ) -> Self {
+        Self::with_settings(ctx, render_state, source, source_label, false, None)
+    }
+
+    fn with_settings(
+        ctx: &egui::Context,
+        render_state: Option<&eframe::egui_wgpu::RenderState>,
+        source: LiveSource,
+        source_label: String,
+        persist: bool,
+        stored: Option<Persisted>,
+    ) -> Self {
+        let counter = UploadCounter::shared();
+        match render_state {
+            Some(rs) => GpuScene::install(rs, counter.clone()),
+            None => log::error!("no wgpu render state: the 3D view stays empty"),
+        }
         let mut p = stored.unwrap_or_default();
         if !has_every_pane(&p.tree) {
             p.tree = default_tree();
@@ -127,7 +156,7 @@ impl WorkstationApp {
             persist,
         };
         app.source.set_speed(app.sim_speed);
-        app.apply_theme(&cc.egui_ctx);
+        app.apply_theme(ctx);
         app
     }
 
@@ -343,6 +372,27 @@ fn write_png(path: &std::path::Path, image: &egui::ColorImage) -> anyhow::Result
 
 impl eframe::App for WorkstationApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.frame_ui(ui);
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        if !self.persist {
+            return;
+        }
+        let p = Persisted {
+            theme: self.theme,
+            sim_speed: self.sim_speed,
+            tree: self.tree.clone(),
+            panels: std::mem::take(&mut self.panels),
+        };
+        eframe::set_value(storage, STORAGE_KEY, &p);
+        self.panels = p.panels;
+    }
+}
+
+impl WorkstationApp {
+    /// One frame of the whole window.
+    pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         let frame_started = Instant::now();
         for update in self.source.poll() {
@@ -372,20 +422,6 @@ impl eframe::App for WorkstationApp {
         // The worker wakes the UI on every update; this keeps the clock and plots moving
         // while it holds.
         ctx.request_repaint_after(std::time::Duration::from_millis(250));
-    }
-
-    fn save(&mut self, storage: &mut dyn eframe::Storage) {
-        if !self.persist {
-            return;
-        }
-        let p = Persisted {
-            theme: self.theme,
-            sim_speed: self.sim_speed,
-            tree: self.tree.clone(),
-            panels: std::mem::take(&mut self.panels),
-        };
-        eframe::set_value(storage, STORAGE_KEY, &p);
-        self.panels = p.panels;
     }
 }
 

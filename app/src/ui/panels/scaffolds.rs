@@ -110,8 +110,8 @@ impl ScaffoldPanel {
                 view.scaffolds.len()
             ));
             ui.separator();
-            egui::ComboBox::from_id_salt("scaffold filter")
-                .selected_text(format!("show: {:?}", self.filter).to_lowercase())
+            egui::ComboBox::from_label("shown")
+                .selected_text(format!("{:?}", self.filter).to_lowercase())
                 .show_ui(ui, |ui| {
                     for f in [
                         StatusFilter::All,
