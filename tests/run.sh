@@ -27,5 +27,14 @@ rm -rf "$fixtures"
 "$SITESCAN_PEER_PYTHON" tests/peers/read_check.py "$fixtures"
 export SITESCAN_FIXTURES=$fixtures
 
+# --- Software Vulkan (lavapipe) for the headless workstation tests (tests/ui_*.rs) ------------
+if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
+  echo "tests/run.sh: installing mesa-vulkan-drivers (lavapipe) for the UI tests"
+  sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo=sudo
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq mesa-vulkan-drivers >/dev/null
+fi
+
 # --- The Rust suite ---------------------------------------------------------------------------
 cargo test --workspace

@@ -127,7 +127,7 @@ fn a_click_on_the_bev_selects_that_scaffold_in_the_table() {
     advance_until(&mut h, 400, "a scaffold and a BEV", |a| {
         !a.view.scaffolds.is_empty() && a.view.bev.is_some()
     });
-    let s = h.state().view.scaffolds[0].scaffold.clone();
+    let s = h.state().view.scaffolds[0].scaffold;
     let pos = h
         .state()
         .panels

@@ -240,7 +240,7 @@ impl<'a> Driver<'a> {
             .scaffolds()
             .iter()
             .map(|s| ScaffoldRow {
-                scaffold: s.clone(),
+                scaffold: *s,
                 scan_distance_m: scan_distance_m(s.height_m, distance).ok(),
             })
             .collect();
