@@ -10,6 +10,7 @@ mod dataset_cmd;
 mod eval_cmd;
 mod map_png;
 mod sim_cmd;
+mod slam2d_cmd;
 
 use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
 use sitescan_core::io::{Recording, RecordingInfo, RoleOverride};
@@ -77,6 +78,20 @@ enum Command {
     Eval {
         #[command(subcommand)]
         what: EvalCommand,
+    },
+    /// 2D SLAM (Hector-style scan matching) on the LaserScan topic of an MCAP or .bag recording
+    /// or on a CARMEN log (FLASER lines, .gz too); with reference poses, ATE and RPE against them.
+    Slam2d {
+        file: PathBuf,
+        /// Print JSON (keys documented in the README).
+        #[arg(long)]
+        json: bool,
+        /// Write the map as a PNG (unknown grey, free white, occupied black, path red).
+        #[arg(long, value_name = "OUT.png")]
+        map: Option<PathBuf>,
+        /// Write the poses (/slam_out_pose) and the map (/map) as a ROS 2 MCAP.
+        #[arg(long, value_name = "OUT.mcap")]
+        out: Option<PathBuf>,
     },
     /// Render a recording's registered map to a PNG: top and oblique views, coloured by height.
     MapPng {
@@ -160,6 +175,13 @@ fn main() -> ExitCode {
                 },
         }) => eval_cmd::evaluate(sites, &detector, bev_dir.as_deref())
             .and_then(|report| eval_cmd::print_report(&report, json)),
+        Some(Command::Slam2d {
+            file,
+            json,
+            map,
+            out,
+        }) => slam2d_cmd::run(&file, map.as_deref(), out.as_deref())
+            .and_then(|report| slam2d_cmd::print_report(&report, json)),
         Some(Command::MapPng { file, out, size }) => {
             map_png::run(&file, &out, size).map(|n| println!("{}: {n} map voxels", out.display()))
         }

@@ -20,6 +20,8 @@
 //! - [`metrics`]: detection precision, recall and F1 at IoU; which truths count as visible.
 //! - [`mission`]: the one pipeline (seed 0, Fig. 6): sensor messages in, events and robot
 //!   commands out, operator commands applied, a journal of every decision.
+//! - [`slam2d`]: Hector-style 2D SLAM from a laser (seed 1, Eq. 1-5): multi-resolution log-odds
+//!   map, bilinear value and gradient, Gauss-Newton coarse to fine; occupancy grid and poses out.
 //! - [`sim`]: simulated construction sites, sensors, robots and their ground truth.
 
 pub mod bev;
@@ -31,4 +33,5 @@ pub mod mission;
 pub mod plan;
 pub mod scaffold;
 pub mod sim;
+pub mod slam2d;
 pub mod types;

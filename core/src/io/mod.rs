@@ -3,11 +3,12 @@
 //! Owns opening a recording of either container ([`Recording::open`] sniffs the magic), the one
 //! log-time ordered message stream across topics (lazy, with seek), decoding of the message
 //! types sitescan uses, topic roles, `info` statistics, sitescan's own MCAP writer, and point
-//! cloud export (PLY in `ply`, LAS 1.2 in `las`).
+//! cloud export (PLY in `ply`, LAS 1.2 in `las`), and CARMEN laser logs (`carmen`, text).
 //! Layers, bottom up: `wire` (bytes) -> `msgs`/`pointcloud2` (layouts) ; `mcap_read`/`bag`
 //! (containers) -> `raw` (their common records) -> `merge` (ordering) -> [`Recording`].
 
 mod bag;
+mod carmen;
 mod cloud_layout;
 mod error;
 mod info;
@@ -27,6 +28,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 pub use bag::BagFile;
+pub use carmen::{CarmenError, CarmenLog, CarmenScan};
 pub use cloud_layout::{CloudLayout, FieldType, RawCloud};
 pub use error::ReadError;
 pub use info::{RecordingInfo, TopicInfo};

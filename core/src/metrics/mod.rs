@@ -1,4 +1,5 @@
-//! Evaluation against ground truth: detection precision, recall and F1 at IoU, and visibility.
+//! Evaluation against ground truth: detection precision, recall and F1 at IoU, visibility, map
+//! accuracy (`hausdorff`) and trajectory errors (`trajectory`: ATE, RPE).
 //!
 //! Owns the IoU of ground footprints (axis-aligned boxes as the paper's BEV boxes, and exact
 //! oriented rectangles), greedy one-to-one matching of detections to truths with the matched
@@ -7,7 +8,9 @@
 //! ground truth; the mission never calls this module. Does not own detection itself (`detect`).
 
 mod detection;
+pub mod hausdorff;
 mod iou;
+pub mod trajectory;
 mod visibility;
 
 pub use detection::{

@@ -1,0 +1,306 @@
+//! `sitescan slam2d FILE`: Hector-style 2D SLAM on a laser log, with its errors against the
+//! log's reference poses where it has them.
+//!
+//! Owns reading the input (LaserScan topics of MCAP or ROS 1 `.bag` recordings, with their
+//! odometry as the prior when they have one; CARMEN `FLASER` logs, plain or gzip'd, whose poses
+//! are a reference and never reach the matcher), timing the SLAM, the report (text or JSON), the
+//! map picture and the output MCAP (`/map`, `/slam_out_pose`). The SLAM is `core::slam2d`, the
+//! errors `core::metrics`.
+
+use std::io::Read;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::Context;
+use nalgebra::Point2;
+use sitescan_core::io::{CarmenLog, McapWriter, Message, Recording, Role};
+use sitescan_core::metrics::hausdorff::{Hausdorff, hausdorff, occupied_points, transformed};
+use sitescan_core::metrics::trajectory::{DEFAULT_RPE_SEGMENTS_M, ate, rpe};
+use sitescan_core::slam2d::{HectorSlam, MultiResolutionMap, SlamParams, scan_points};
+use sitescan_core::types::{
+    LaserScan, OccupancyGrid, Pose2, PoseStamped, pose2_from_pose3, pose3_from_pose2,
+};
+
+/// What the CARMEN "corrected" poses are, printed beside every number computed against them.
+pub const CARMEN_REFERENCE: &str = "CARMEN corrected poses: the output of another SLAM system \
+    (a reference trajectory, not ground truth); the matcher never saw them";
+
+/// A laser log read into memory: scans, odometry priors and reference poses, index-paired.
+struct LaserLog {
+    format: &'static str,
+    scans: Vec<LaserScan>,
+    odometry: Vec<Option<Pose2>>,
+    reference: Option<Vec<Pose2>>,
+    reference_note: Option<&'static str>,
+    robot_from_laser: Pose2,
+}
+
+/// The report of one run; JSON keys are the field names.
+#[derive(Debug, serde::Serialize)]
+pub struct Slam2dReport {
+    pub input: String,
+    pub format: &'static str,
+    pub scans: usize,
+    /// SLAM updates per second of wall time (reading the log excluded), one thread.
+    pub scans_per_s: f64,
+    /// Observed cells (free or occupied) of the finest map level.
+    pub map_cells: usize,
+    pub map_occupied_cells: usize,
+    pub resolution_m: f64,
+    pub used_odometry: bool,
+    pub reference: Option<&'static str>,
+    pub ate_rmse_m: Option<f64>,
+    pub ate_max_m: Option<f64>,
+    pub rpe_trans_pct: Option<f64>,
+    pub rpe_rot_deg_per_m: Option<f64>,
+    pub rpe_segment_lengths_m: Vec<f64>,
+    /// Between the SLAM map (aligned by the ATE alignment) and a map built from the reference
+    /// poses with the same scans.
+    pub hausdorff: Option<Hausdorff>,
+}
+
+/// Runs the SLAM on `file` and writes the optional map picture and MCAP.
+pub fn run(
+    file: &Path,
+    map_png: Option<&Path>,
+    out: Option<&Path>,
+) -> anyhow::Result<Slam2dReport> {
+    let log = read_log(file)?;
+    let params = SlamParams::default();
+    let mut slam = HectorSlam::new(params.clone());
+    slam.set_robot_from_laser(log.robot_from_laser);
+    let started = Instant::now();
+    for (scan, odom) in log.scans.iter().zip(&log.odometry) {
+        slam.update(scan, *odom);
+    }
+    let elapsed_s = started.elapsed().as_secs_f64();
+    let grid = slam.occupancy_grid();
+    let estimate: Vec<Pose2> = slam.poses().iter().map(|p| p.world_from_robot).collect();
+
+    let ate = log.reference.as_ref().and_then(|r| ate(&estimate, r));
+    let rpe = log
+        .reference
+        .as_ref()
+        .and_then(|r| rpe(&estimate, r, &DEFAULT_RPE_SEGMENTS_M));
+    let map_hausdorff = match (&log.reference, &ate) {
+        (Some(reference), Some(ate)) => {
+            let reference_grid = map_from_poses(&log, reference, &params);
+            let slam_points = transformed(&occupied_points(&grid), &ate.reference_from_estimate);
+            hausdorff(&slam_points, &occupied_points(&reference_grid))
+        }
+        _ => None,
+    };
+    if let Some(path) = map_png {
+        write_map_png(&grid, &estimate, path)?;
+    }
+    if let Some(path) = out {
+        write_mcap(&slam, &grid, path)?;
+    }
+    Ok(Slam2dReport {
+        input: file.display().to_string(),
+        format: log.format,
+        scans: log.scans.len(),
+        scans_per_s: log.scans.len() as f64 / elapsed_s.max(1e-9),
+        map_cells: grid
+            .data
+            .iter()
+            .filter(|&&v| v != OccupancyGrid::UNKNOWN)
+            .count(),
+        map_occupied_cells: grid
+            .data
+            .iter()
+            .filter(|&&v| v == OccupancyGrid::OCCUPIED)
+            .count(),
+        resolution_m: params.resolution_m,
+        used_odometry: slam.used_odometry(),
+        reference: log.reference_note,
+        ate_rmse_m: ate.map(|a| a.rmse_m),
+        ate_max_m: ate.map(|a| a.max_m),
+        rpe_trans_pct: rpe.as_ref().map(|r| r.trans_pct),
+        rpe_rot_deg_per_m: rpe.as_ref().map(|r| r.rot_deg_per_m),
+        rpe_segment_lengths_m: DEFAULT_RPE_SEGMENTS_M.to_vec(),
+        hausdorff: map_hausdorff,
+    })
+}
+
+pub fn print_report(report: &Slam2dReport, json: bool) -> anyhow::Result<()> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(report)?);
+        return Ok(());
+    }
+    println!(
+        "{} ({}): {} scans, {:.0} scans/s",
+        report.input, report.format, report.scans, report.scans_per_s
+    );
+    println!(
+        "map: {} observed cells, {} occupied, {} m cells; odometry {}",
+        report.map_cells,
+        report.map_occupied_cells,
+        report.resolution_m,
+        if report.used_odometry {
+            "used as the prior"
+        } else {
+            "not used"
+        }
+    );
+    if let Some(note) = report.reference {
+        println!("reference: {note}");
+    }
+    if let (Some(ate), Some(t), Some(r)) = (
+        report.ate_rmse_m,
+        report.rpe_trans_pct,
+        report.rpe_rot_deg_per_m,
+    ) {
+        println!(
+            "ATE RMSE {ate:.3} m after rigid 2D alignment; RPE {t:.2} % and {r:.3} deg/m over {:?} m segments",
+            report.rpe_segment_lengths_m
+        );
+    } else if let Some(ate) = report.ate_rmse_m {
+        println!("ATE RMSE {ate:.3} m after rigid 2D alignment (path too short for the RPE)");
+    }
+    if let Some(h) = &report.hausdorff {
+        println!(
+            "map vs reference map: Hausdorff {:.2} m, 95th percentile {:.2} m, mean {:.3} / {:.3} m",
+            h.hausdorff_m, h.p95_m, h.a_to_b_mean_m, h.b_to_a_mean_m
+        );
+    }
+    Ok(())
+}
+
+/// Reads a recording (MCAP or bag, by magic) or else a CARMEN log.
+fn read_log(file: &Path) -> anyhow::Result<LaserLog> {
+    let mut head = [0u8; 8];
+    let n = std::fs::File::open(file)
+        .and_then(|mut f| f.read(&mut head))
+        .with_context(|| format!("cannot read {}", file.display()))?;
+    let head = &head[..n];
+    if head.starts_with(b"#ROSBAG") || head.starts_with(b"\x89MCAP") {
+        read_recording(file)
+    } else {
+        let log = CarmenLog::read(file)?;
+        let reference = log.scans.iter().map(|s| s.world_from_robot).collect();
+        Ok(LaserLog {
+            format: "carmen",
+            odometry: vec![None; log.scans.len()],
+            scans: log.scans.into_iter().map(|s| s.scan).collect(),
+            reference: Some(reference),
+            reference_note: Some(CARMEN_REFERENCE),
+            robot_from_laser: log.robot_from_laser,
+        })
+    }
+}
+
+/// The scan_2d topic's scans, each with the latest odometry pose at or before it.
+fn read_recording(file: &Path) -> anyhow::Result<LaserLog> {
+    let rec = Recording::open(file)?;
+    let format = match rec.format() {
+        sitescan_core::io::Format::Mcap => "mcap",
+        sitescan_core::io::Format::Bag => "bag",
+    };
+    let scan_topic = rec
+        .roles()
+        .topic_for(Role::Scan2d)
+        .with_context(|| format!("{} has no LaserScan (scan_2d) topic", file.display()))?
+        .to_string();
+    let odom_topic = rec.roles().topic_for(Role::Odometry).map(str::to_string);
+    let mut topics = vec![scan_topic.as_str()];
+    topics.extend(odom_topic.as_deref());
+    let (mut scans, mut odometry) = (Vec::new(), Vec::new());
+    let mut latest_odom: Option<Pose2> = None;
+    for raw in rec.raw_messages_on(&topics) {
+        let Some(env) = rec.decode(&raw?)? else {
+            continue;
+        };
+        match env.message {
+            Message::LaserScan(scan) => {
+                scans.push(scan);
+                odometry.push(latest_odom);
+            }
+            Message::Odometry(o) => latest_odom = Some(pose2_from_pose3(&o.frame_from_child)),
+            Message::Pose(p) => latest_odom = Some(pose2_from_pose3(&p.pose)),
+            _ => {}
+        }
+    }
+    anyhow::ensure!(
+        !scans.is_empty(),
+        "{}: no LaserScan message on {scan_topic}",
+        file.display()
+    );
+    Ok(LaserLog {
+        format,
+        scans,
+        odometry,
+        reference: None,
+        reference_note: None,
+        robot_from_laser: Pose2::identity(),
+    })
+}
+
+/// The occupancy map the same scans make from the reference poses (one level, same model).
+fn map_from_poses(log: &LaserLog, reference: &[Pose2], params: &SlamParams) -> OccupancyGrid {
+    let mut map = MultiResolutionMap::new(params.resolution_m, 1);
+    for (scan, world_from_robot) in log.scans.iter().zip(reference) {
+        let points = scan_points::endpoints_in_robot(
+            scan,
+            &log.robot_from_laser,
+            params.min_range_m,
+            params.max_range_m,
+        );
+        let endpoints: Vec<Point2<f64>> = points.iter().map(|p| world_from_robot * p).collect();
+        let sensor = world_from_robot * (log.robot_from_laser * Point2::origin());
+        map.integrate(
+            sensor,
+            &endpoints,
+            params.log_odds_hit,
+            params.log_odds_free,
+        );
+    }
+    map.occupancy_grid("map", sitescan_core::types::Time::ZERO)
+}
+
+/// The map as a picture (north up): unknown grey, free white, occupied black, the path red.
+fn write_map_png(grid: &OccupancyGrid, path_in_map: &[Pose2], out: &Path) -> anyhow::Result<()> {
+    let (w, h) = (grid.width as usize, grid.height as usize);
+    anyhow::ensure!(w > 0 && h > 0, "the map is empty: nothing to draw");
+    let mut rgb = vec![0u8; w * h * 3];
+    for row in 0..h {
+        for col in 0..w {
+            let v = match grid.data[row * w + col] {
+                OccupancyGrid::UNKNOWN => 160,
+                OccupancyGrid::OCCUPIED => 0,
+                _ => 255,
+            };
+            let i = ((h - 1 - row) * w + col) * 3;
+            rgb[i..i + 3].fill(v);
+        }
+    }
+    for p in path_in_map {
+        if let Some(cell) = grid.cell_at(Point2::new(p.translation.x, p.translation.y)) {
+            let i = ((h - 1 - cell.row as usize) * w + cell.col as usize) * 3;
+            rgb[i..i + 3].copy_from_slice(&[220, 30, 30]);
+        }
+    }
+    let file = std::fs::File::create(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.write_header()?.write_image_data(&rgb)?;
+    Ok(())
+}
+
+/// `/slam_out_pose` per scan and the final `/map`, as hector_mapping publishes them.
+fn write_mcap(slam: &HectorSlam, grid: &OccupancyGrid, out: &Path) -> anyhow::Result<()> {
+    let mut writer =
+        McapWriter::create(out).with_context(|| format!("creating {}", out.display()))?;
+    for p in slam.poses() {
+        let msg = Message::Pose(PoseStamped {
+            stamp: p.stamp,
+            frame_id: "map".into(),
+            pose: pose3_from_pose2(&p.world_from_robot, 0.0),
+        });
+        writer.write("/slam_out_pose", p.stamp, &msg)?;
+    }
+    writer.write("/map", grid.stamp, &Message::OccupancyGrid(grid.clone()))?;
+    writer.finish()?;
+    Ok(())
+}

@@ -1,0 +1,194 @@
+//! The Hector SLAM pipeline: predict, match coarse to fine, update the map after a threshold.
+//!
+//! Owns [`HectorSlam`], which only wires the methods of its sibling modules: the prediction
+//! (odometry increment when given, else constant velocity), the start candidates without
+//! odometry, Gauss-Newton per level from the coarsest to the finest, the map-update threshold,
+//! and the pose stream. No loop closure (Hector has none).
+
+use nalgebra::Point2;
+
+use super::gauss_newton::{match_scan, score};
+use super::multires::MultiResolutionMap;
+use super::params::SlamParams;
+use super::scan_points::endpoints_in_robot;
+use crate::types::{LaserScan, OccupancyGrid, Pose2, Time};
+
+/// A pose of the robot at a scan's time: `world_from_robot`, world = the SLAM map frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StampedPose2 {
+    pub stamp: Time,
+    pub world_from_robot: Pose2,
+}
+
+/// Hector-style 2D SLAM: scan-to-map matching on a multi-resolution occupancy map.
+#[derive(Debug, Clone)]
+pub struct HectorSlam {
+    params: SlamParams,
+    robot_from_laser: Pose2,
+    map: MultiResolutionMap,
+    poses: Vec<StampedPose2>,
+    /// The increment of the last step (`previous_from_current`), for the constant-velocity guess.
+    last_step: Pose2,
+    last_odometry: Option<Pose2>,
+    last_map_update: Option<Pose2>,
+    used_odometry: bool,
+}
+
+impl HectorSlam {
+    /// A SLAM with an empty map; the laser sits at the robot's origin until
+    /// [`Self::set_robot_from_laser`] says otherwise.
+    pub fn new(params: SlamParams) -> Self {
+        let map = MultiResolutionMap::new(params.resolution_m, params.levels);
+        Self {
+            params,
+            robot_from_laser: Pose2::identity(),
+            map,
+            poses: Vec::new(),
+            last_step: Pose2::identity(),
+            last_odometry: None,
+            last_map_update: None,
+            used_odometry: false,
+        }
+    }
+
+    /// Where the laser is mounted on the robot.
+    pub fn set_robot_from_laser(&mut self, robot_from_laser: Pose2) {
+        self.robot_from_laser = robot_from_laser;
+    }
+
+    pub fn params(&self) -> &SlamParams {
+        &self.params
+    }
+
+    /// Matches one scan against the map and returns the robot's pose `world_from_robot`.
+    ///
+    /// `odometry_prior` is the robot's odometry pose (`odom_from_robot`) at the scan's time; only
+    /// its increment since the previous scan is used, as the matcher's start. Without it the start
+    /// is the constant-velocity prediction, and a few yaw offsets around it and around the last
+    /// pose are tried. The first scan defines the world frame (at its odometry pose when given).
+    pub fn update(&mut self, scan: &LaserScan, odometry_prior: Option<Pose2>) -> Pose2 {
+        let points = endpoints_in_robot(
+            scan,
+            &self.robot_from_laser,
+            self.params.min_range_m,
+            self.params.max_range_m,
+        );
+        let pose = match self.poses.last() {
+            None => odometry_prior.unwrap_or_else(Pose2::identity),
+            Some(previous) => {
+                let previous = previous.world_from_robot;
+                let starts = self.starts(&previous, odometry_prior);
+                self.best_match(&points, &starts)
+            }
+        };
+        self.used_odometry |= odometry_prior.is_some();
+        if let Some(previous) = self.poses.last() {
+            self.last_step = previous.world_from_robot.inverse() * pose;
+        }
+        self.last_odometry = odometry_prior;
+        self.poses.push(StampedPose2 {
+            stamp: scan.stamp,
+            world_from_robot: pose,
+        });
+        if self.needs_map_update(&pose) {
+            self.integrate(&points, &pose);
+        }
+        pose
+    }
+
+    /// Start poses for matching: the odometry prediction alone when odometry is given, else
+    /// the constant-velocity prediction and the last pose, each turned by the yaw offsets.
+    fn starts(&self, previous: &Pose2, odometry: Option<Pose2>) -> Vec<Pose2> {
+        if let (Some(odom), Some(last_odom)) = (odometry, self.last_odometry) {
+            return vec![previous * (last_odom.inverse() * odom)];
+        }
+        let predictions = [previous * self.last_step, *previous];
+        predictions
+            .iter()
+            .flat_map(|p| {
+                self.params
+                    .yaw_search_rad
+                    .iter()
+                    .map(move |&yaw| Pose2::new(p.translation.vector, p.rotation.angle() + yaw))
+            })
+            .collect()
+    }
+
+    /// Matches from every start, coarse to fine, and keeps the best-scoring result.
+    fn best_match(&self, points: &[Point2<f64>], starts: &[Pose2]) -> Pose2 {
+        let levels = self.map.levels();
+        let finest = self.map.finest();
+        let mut best = (
+            f64::NEG_INFINITY,
+            starts.first().copied().unwrap_or_default(),
+        );
+        for start in starts {
+            let mut pose = *start;
+            for (i, level) in levels.iter().enumerate().rev() {
+                let iterations = if i == 0 {
+                    self.params.iterations_fine
+                } else {
+                    self.params.iterations_coarse
+                };
+                pose = match_scan(level, points, pose, iterations);
+            }
+            let s = score(finest, points, &pose);
+            if s > best.0 {
+                best = (s, pose);
+            }
+        }
+        best.1
+    }
+
+    fn needs_map_update(&self, pose: &Pose2) -> bool {
+        let Some(last) = self.last_map_update else {
+            return true;
+        };
+        let delta = last.inverse() * pose;
+        delta.translation.vector.norm() >= self.params.map_update_distance_m
+            || delta.rotation.angle().abs() >= self.params.map_update_angle_rad
+    }
+
+    fn integrate(&mut self, points_in_robot: &[Point2<f64>], world_from_robot: &Pose2) {
+        let sensor = world_from_robot * (self.robot_from_laser * Point2::origin());
+        let endpoints: Vec<Point2<f64>> = points_in_robot
+            .iter()
+            .map(|p| world_from_robot * p)
+            .collect();
+        self.map.integrate(
+            sensor,
+            &endpoints,
+            self.params.log_odds_hit,
+            self.params.log_odds_free,
+        );
+        self.last_map_update = Some(*world_from_robot);
+    }
+
+    /// The robot's poses, one per scan given to [`Self::update`].
+    pub fn poses(&self) -> &[StampedPose2] {
+        &self.poses
+    }
+
+    /// The latest pose (identity before the first scan).
+    pub fn pose(&self) -> Pose2 {
+        self.poses
+            .last()
+            .map_or_else(Pose2::identity, |p| p.world_from_robot)
+    }
+
+    /// Whether any update was given an odometry prior.
+    pub fn used_odometry(&self) -> bool {
+        self.used_odometry
+    }
+
+    /// The map (finest level) as a ROS occupancy grid in frame `map`.
+    pub fn occupancy_grid(&self) -> OccupancyGrid {
+        let stamp = self.poses.last().map_or(Time::ZERO, |p| p.stamp);
+        self.map.occupancy_grid("map", stamp)
+    }
+
+    /// The multi-resolution map itself (for inspection and tests).
+    pub fn map(&self) -> &MultiResolutionMap {
+        &self.map
+    }
+}

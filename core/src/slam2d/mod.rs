@@ -1,0 +1,45 @@
+//! 2D SLAM from a laser alone: Hector-style scan-to-map matching (seed 1, Eq. 1-5; Kohlbrecher
+//! et al. 2011) on a multi-resolution log-odds occupancy map.
+//!
+//! Owns the map levels ([`grid`], [`multires`]), the bilinear map value and gradient
+//! ([`bilinear`]), Gauss-Newton matching ([`gauss_newton`]), the map update by ray casting
+//! ([`ray_update`]), the scan endpoints ([`scan_points`]) and the pipeline that wires them
+//! ([`HectorSlam`]). It has no loop closure and reads no ground truth; trajectory and map
+//! errors are in [`crate::metrics`]. Reading logs is [`crate::io`]'s.
+//!
+//! ```
+//! use sitescan_core::slam2d::{HectorSlam, SlamParams};
+//! use sitescan_core::types::LaserScan;
+//!
+//! let mut slam = HectorSlam::new(SlamParams::default());
+//! let scan = LaserScan {
+//!     angle_min_rad: -1.5,
+//!     angle_max_rad: 1.5,
+//!     angle_increment_rad: 0.01,
+//!     range_min_m: 0.1,
+//!     range_max_m: 20.0,
+//!     ranges_m: vec![3.0; 301],
+//!     ..LaserScan::default()
+//! };
+//! let world_from_robot = slam.update(&scan, None); // None: no odometry prior
+//! let map = slam.occupancy_grid(); // ROS convention: 0 free, 100 occupied, -1 unknown
+//! assert_eq!(slam.poses().len(), 1);
+//! assert!(map.data.contains(&100));
+//! # let _ = world_from_robot;
+//! ```
+
+pub mod bilinear;
+pub mod gauss_newton;
+pub mod grid;
+mod hector;
+pub mod multires;
+mod params;
+pub mod ray_update;
+pub mod scan_points;
+#[cfg(test)]
+mod tests;
+
+pub use grid::LogOddsGrid;
+pub use hector::{HectorSlam, StampedPose2};
+pub use multires::MultiResolutionMap;
+pub use params::{SlamParams, logit};

@@ -1,0 +1,61 @@
+//! The few parameters of the 2D SLAM, each with its default and the reason for it.
+//!
+//! Owns [`SlamParams`]. The defaults are what the tests, the CLI and the benchmarks use; one set
+//! for every log (nothing is tuned per file).
+
+/// Parameters of [`super::HectorSlam`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct SlamParams {
+    /// Cell size of the finest map level. 0.05 m: hector_mapping's default, about a SICK's
+    /// range noise.
+    pub resolution_m: f64,
+    /// Number of map levels; level i has cells `resolution_m * 2^i`. 4 levels (0.4 m cells at the
+    /// top) widen the Gauss-Newton basin to the ~1 m steps between scans of sub-sampled logs.
+    pub levels: usize,
+    /// Gauss-Newton iterations on the finest level (hector: 5).
+    pub iterations_fine: usize,
+    /// Gauss-Newton iterations on each coarser level (hector: 3).
+    pub iterations_coarse: usize,
+    /// Returns farther than this are not used. 30 m: hector's `laser_max_dist`; far returns are
+    /// sparse and their angular error grows with range.
+    pub max_range_m: f32,
+    /// Returns nearer than this are not used (the robot's own body). 0.4 m: hector's default.
+    pub min_range_m: f32,
+    /// The map is updated only after the robot moved this far since the last update (hector:
+    /// 0.4 m), so that it is not smeared by many scans taken from one place.
+    pub map_update_distance_m: f64,
+    /// ... or turned this much (hector: 0.9 rad in code; rotations smear less than translations).
+    pub map_update_angle_rad: f64,
+    /// Log-odds added to a cell a beam ends in: logit(0.9) (hector's hit probability).
+    pub log_odds_hit: f32,
+    /// Log-odds added to a cell a beam passes: logit(0.4) (hector's free probability).
+    pub log_odds_free: f32,
+    /// Without odometry: yaw offsets tried around the prediction, in radians, each matched on the
+    /// coarse levels; the best-scoring one is refined. Sub-sampled logs turn up to ~0.6 rad
+    /// between scans, beyond Gauss-Newton's basin from a single start.
+    pub yaw_search_rad: Vec<f64>,
+}
+
+impl Default for SlamParams {
+    fn default() -> Self {
+        Self {
+            resolution_m: 0.05,
+            levels: 4,
+            iterations_fine: 5,
+            iterations_coarse: 3,
+            max_range_m: 30.0,
+            min_range_m: 0.4,
+            map_update_distance_m: 0.4,
+            map_update_angle_rad: 0.9,
+            log_odds_hit: logit(0.9),
+            log_odds_free: logit(0.4),
+            yaw_search_rad: vec![0.0, -0.25, 0.25, -0.5, 0.5],
+        }
+    }
+}
+
+/// `ln(p / (1 - p))`.
+pub fn logit(p: f32) -> f32 {
+    (p / (1.0 - p)).ln()
+}

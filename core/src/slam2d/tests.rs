@@ -1,0 +1,164 @@
+//! Stories of the SLAM on a small synthetic room: matching recovers known offsets, the map
+//! is updated only after the threshold, a walk through the room stays on the true path.
+
+use nalgebra::{Point2, Vector2};
+
+use super::*;
+use crate::types::{LaserScan, OccupancyGrid, Pose2};
+
+/// Walls of a 10 m x 6 m room with a pillar and an alcove, so no pose is ambiguous.
+fn room_segments() -> Vec<[Point2<f64>; 2]> {
+    let p = Point2::new;
+    vec![
+        [p(-5.0, -3.0), p(5.0, -3.0)],
+        [p(5.0, -3.0), p(5.0, 3.0)],
+        [p(5.0, 3.0), p(1.0, 3.0)],
+        [p(1.0, 3.0), p(1.0, 4.0)],
+        [p(1.0, 4.0), p(-1.0, 4.0)],
+        [p(-1.0, 4.0), p(-1.0, 3.0)],
+        [p(-1.0, 3.0), p(-5.0, 3.0)],
+        [p(-5.0, 3.0), p(-5.0, -3.0)],
+        [p(2.0, -1.0), p(2.6, -1.0)],
+        [p(2.6, -1.0), p(2.6, -0.4)],
+        [p(2.6, -0.4), p(2.0, -0.4)],
+        [p(2.0, -0.4), p(2.0, -1.0)],
+    ]
+}
+
+/// A 270 degree, 0.5 degree laser at `world_from_robot` in the room (exact ranges).
+fn scan_at(world_from_robot: &Pose2) -> LaserScan {
+    let n = 541;
+    let angle_min = -135f64.to_radians();
+    let inc = 0.5f64.to_radians();
+    let origin = world_from_robot * Point2::origin();
+    let ranges_m = (0..n)
+        .map(|i| {
+            let a = world_from_robot.rotation.angle() + angle_min + i as f64 * inc;
+            let dir = Vector2::new(a.cos(), a.sin());
+            room_segments()
+                .iter()
+                .filter_map(|[a, b]| ray_hits_segment(origin, dir, *a, *b))
+                .fold(f64::INFINITY, f64::min) as f32
+        })
+        .collect();
+    LaserScan {
+        angle_min_rad: angle_min as f32,
+        angle_max_rad: (angle_min + (n - 1) as f64 * inc) as f32,
+        angle_increment_rad: inc as f32,
+        range_min_m: 0.05,
+        range_max_m: 20.0,
+        ranges_m,
+        ..LaserScan::default()
+    }
+}
+
+fn ray_hits_segment(
+    o: Point2<f64>,
+    d: Vector2<f64>,
+    a: Point2<f64>,
+    b: Point2<f64>,
+) -> Option<f64> {
+    let e = b - a;
+    let denom = d.x * e.y - d.y * e.x;
+    if denom.abs() < 1e-12 {
+        return None;
+    }
+    let w = a - o;
+    let t = (w.x * e.y - w.y * e.x) / denom;
+    let u = (w.x * d.y - w.y * d.x) / denom;
+    (t > 0.0 && (0.0..=1.0).contains(&u)).then_some(t)
+}
+
+fn pose(x: f64, y: f64, yaw: f64) -> Pose2 {
+    Pose2::new(Vector2::new(x, y), yaw)
+}
+
+fn error(a: &Pose2, b: &Pose2) -> (f64, f64) {
+    let d = a.inverse() * b;
+    (d.translation.vector.norm(), d.rotation.angle().abs())
+}
+
+#[test]
+fn matching_recovers_a_known_offset_in_the_room() {
+    let mut slam = HectorSlam::new(SlamParams::default());
+    slam.update(&scan_at(&Pose2::identity()), None);
+    let truth = pose(0.3, -0.2, 0.12);
+    let estimate = slam.update(&scan_at(&truth), None);
+    let (dt, dr) = error(&truth, &estimate);
+    assert!(dt < 0.02 && dr < 0.005, "off by {dt} m, {dr} rad");
+}
+
+#[test]
+fn gauss_newton_on_one_level_converges_from_a_small_offset() {
+    let mut map = MultiResolutionMap::new(0.05, 1);
+    let scan = scan_at(&Pose2::identity());
+    let points = scan_points::endpoints_in_robot(&scan, &Pose2::identity(), 0.1, 30.0);
+    map.integrate(Point2::origin(), &points, logit(0.9), logit(0.4));
+    let start = pose(0.04, -0.03, 0.02);
+    let result = gauss_newton::match_scan(map.finest(), &points, start, 20);
+    let (dt, dr) = error(&Pose2::identity(), &result);
+    assert!(dt < 0.01 && dr < 0.006, "off by {dt} m, {dr} rad");
+    assert!(
+        gauss_newton::score(map.finest(), &points, &result)
+            > gauss_newton::score(map.finest(), &points, &start)
+    );
+}
+
+#[test]
+fn a_walk_through_the_room_stays_on_the_true_path() {
+    let mut slam = HectorSlam::new(SlamParams::default());
+    let mut worst = 0.0f64;
+    for k in 0..40 {
+        let t = k as f64 / 39.0;
+        let truth = pose(-3.5 + 6.0 * t, -1.5 + 2.5 * t * t, 0.8 * (3.0 * t).sin());
+        // The world frame is the first pose, which is the truth's first pose shifted.
+        let estimate = slam.update(&scan_at(&truth), None);
+        let first = pose(-3.5, -1.5, 0.0);
+        let (dt, _) = error(&(first.inverse() * truth), &estimate);
+        worst = worst.max(dt);
+    }
+    assert!(worst < 0.05, "worst position error {worst} m");
+}
+
+#[test]
+fn the_map_is_updated_only_after_the_robot_moved_enough() {
+    let mut slam = HectorSlam::new(SlamParams::default());
+    for k in 0..5 {
+        slam.update(&scan_at(&pose(0.05 * k as f64, 0.0, 0.0)), None);
+    }
+    assert_eq!(
+        slam.map().updates(),
+        1,
+        "0.2 m in all is below the 0.4 m threshold"
+    );
+    slam.update(&scan_at(&pose(0.5, 0.0, 0.0)), None);
+    assert_eq!(slam.map().updates(), 2);
+}
+
+#[test]
+fn odometry_prior_is_the_start_and_is_reported() {
+    let mut slam = HectorSlam::new(SlamParams::default());
+    let odom0 = pose(10.0, 5.0, 1.0);
+    slam.update(&scan_at(&Pose2::identity()), Some(odom0));
+    let step = pose(0.3, 0.1, 0.05);
+    let estimate = slam.update(&scan_at(&step), Some(odom0 * step));
+    let (dt, dr) = error(&(odom0 * step), &estimate);
+    assert!(dt < 0.02 && dr < 0.005, "off by {dt} m, {dr} rad");
+    assert!(slam.used_odometry());
+}
+
+#[test]
+fn the_occupancy_grid_follows_the_ros_convention() {
+    let mut slam = HectorSlam::new(SlamParams::default());
+    // The robot 2 cm off the origin keeps the wall at x = 5 m off a cell boundary.
+    slam.update(&scan_at(&pose(0.02, 0.02, 0.0)), None);
+    let grid = slam.occupancy_grid();
+    let at = |x: f64, y: f64| {
+        let cell = grid.cell_at(Point2::new(x, y)).expect("inside the grid");
+        grid.get(cell).expect("a cell")
+    };
+    assert_eq!(at(0.0, 0.0), OccupancyGrid::FREE);
+    assert_eq!(at(4.975, 0.0), OccupancyGrid::OCCUPIED);
+    assert_eq!(at(7.0, 0.0), OccupancyGrid::UNKNOWN);
+    assert!(grid.data.iter().all(|&v| v == -1 || v == 0 || v == 100));
+}

@@ -1,0 +1,178 @@
+//! `sitescan slam2d` end to end on real lasers: the four Radish CARMEN logs against their
+//! corrected poses (another SLAM's output, the reference), the CCNY Hokuyo bag and its MCAP
+//! (no reference: both containers must give the same run), and damaged CARMEN logs, which must
+//! give an error naming the line, never a panic.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use sitescan_core::io::{Message, Recording};
+
+/// The issue's bar on every CARMEN log.
+const ATE_BAR_M: f64 = 0.20;
+const RPE_BAR_PCT: f64 = 2.0;
+
+fn sitescan(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sitescan"))
+        .args(args)
+        .output()
+        .expect("runs the sitescan binary")
+}
+
+fn slam2d_json(file: &Path, extra: &[&str]) -> serde_json::Value {
+    let path = file.to_str().expect("utf-8 path");
+    let mut args = vec!["slam2d", path, "--json"];
+    args.extend(extra);
+    let out = sitescan(&args);
+    assert!(
+        out.status.success(),
+        "slam2d {path} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON report")
+}
+
+fn number(report: &serde_json::Value, key: &str) -> f64 {
+    report[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("report has no number `{key}`: {report}"))
+}
+
+fn check_carmen_log(name: &str, scans: u64) {
+    let report = slam2d_json(&common::shared_data(&format!("carmen/{name}")), &[]);
+    assert_eq!(report["scans"].as_u64(), Some(scans), "{name}");
+    assert_eq!(
+        report["used_odometry"], false,
+        "the FLASER odometry is the answer: {name}"
+    );
+    let note = report["reference"]
+        .as_str()
+        .expect("the reference is described");
+    assert!(note.contains("not ground truth"), "{note}");
+    let ate = number(&report, "ate_rmse_m");
+    let rpe = number(&report, "rpe_trans_pct");
+    assert!(
+        ate <= ATE_BAR_M && rpe <= RPE_BAR_PCT,
+        "{name}: ATE {ate:.3} m (bar {ATE_BAR_M}), RPE {rpe:.2} % (bar {RPE_BAR_PCT})"
+    );
+    assert!(number(&report, "rpe_rot_deg_per_m").is_finite());
+    assert!(number(&report, "map_cells") > 10_000.0);
+}
+
+#[test]
+fn intel_lab_stays_within_the_bar_against_the_corrected_poses() {
+    check_carmen_log("intel-corrected.log.gz", 910);
+}
+
+#[test]
+fn csail_stays_within_the_bar_against_the_corrected_poses() {
+    check_carmen_log("csail-corrected.log.gz", 406);
+}
+
+#[test]
+fn freiburg_101_stays_within_the_bar_against_the_corrected_poses() {
+    check_carmen_log("freiburg-101-corrected.log.gz", 292);
+}
+
+#[test]
+fn seattle_stays_within_the_bar_against_the_corrected_poses() {
+    check_carmen_log("seattle-corrected.log.gz", 241);
+}
+
+#[test]
+fn laser_bag_and_its_mcap_give_the_same_map_and_poses() {
+    let dir = common::scratch_dir("slam2d_laser_bag");
+    let run = |rel: &str, out: &str| {
+        let out = dir.join(out);
+        let report = slam2d_json(
+            &common::shared_data(rel),
+            &["--out", out.to_str().expect("utf-8")],
+        );
+        (report, poses_and_map(&out))
+    };
+    let (bag, bag_out) = run("laser-bag/demo_2022_frameid_fixed.bag", "bag.mcap");
+    let (mcap, mcap_out) = run("laser-bag/demo_2022_frameid_fixed.mcap", "mcap.mcap");
+    assert_eq!(bag["scans"].as_u64(), Some(360));
+    assert_eq!(bag["used_odometry"], false);
+    assert!(
+        bag["ate_rmse_m"].is_null(),
+        "the bag has no reference poses"
+    );
+    assert_eq!(bag["map_cells"], mcap["map_cells"]);
+    assert_eq!(bag_out, mcap_out);
+    let (poses, map_cells) = bag_out;
+    assert_eq!(poses.len(), 360);
+    assert_eq!(Some(map_cells as u64), bag["map_occupied_cells"].as_u64());
+    // Hand-held at walking pace, 10 Hz: no jump of the estimate beyond 0.3 m between scans.
+    let worst = poses
+        .windows(2)
+        .map(|w| ((w[1].0 - w[0].0).powi(2) + (w[1].1 - w[0].1).powi(2)).sqrt())
+        .fold(0.0, f64::max);
+    assert!(worst < 0.3, "a {worst:.2} m jump between scans");
+}
+
+/// The `/slam_out_pose` positions and the `/map`'s occupied cell count of an output MCAP.
+fn poses_and_map(path: &Path) -> (Vec<(f64, f64)>, usize) {
+    let rec = Recording::open(path).expect("the output MCAP opens");
+    let mut poses = Vec::new();
+    let mut occupied = None;
+    for m in rec.messages() {
+        match m.expect("decodes").message {
+            Message::Pose(p) => poses.push((p.pose.translation.x, p.pose.translation.y)),
+            Message::OccupancyGrid(g) => {
+                occupied = Some(g.data.iter().filter(|&&v| v == 100).count())
+            }
+            _ => {}
+        }
+    }
+    (poses, occupied.expect("a /map message"))
+}
+
+#[test]
+fn damaged_carmen_logs_name_the_line_and_never_panic() {
+    let dir = common::scratch_dir("slam2d_bad_input");
+    let good = "PARAM robot_frontlaser_offset 0.0 nohost 0\n\
+                FLASER 5 1 1 1 1 1 0 0 0 0 0 0 1.0 nohost 1.0\n";
+    let cases = [
+        (
+            "truncated.log",
+            format!("{good}FLASER 180 1.0 2.0 3.0\n"),
+            "truncated.log:3:",
+        ),
+        (
+            "garbage.log",
+            format!("{good}FLASER 5 1 1 zz 1 1 0 0 0 0 0 0 2.0 h 2.0\n"),
+            "garbage.log:3:",
+        ),
+        (
+            "nan_pose.log",
+            format!("{good}{good}FLASER 5 1 1 1 1 1 nan 0 0 0 0 0 2.0 h 2\n"),
+            "nan_pose.log:5:",
+        ),
+        ("empty.log", String::new(), "no FLASER line"),
+    ];
+    for (name, text, expected) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, text).expect("writes the log");
+        let out = sitescan(&["slam2d", path.to_str().expect("utf-8")]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{name} was accepted");
+        assert!(stderr.contains(expected), "{name}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{name}: {stderr}");
+    }
+    // Binary garbage that is neither a recording nor text.
+    let path = dir.join("noise.bin");
+    let noise: Vec<u8> = (0..4096u32)
+        .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
+        .collect();
+    std::fs::write(&path, noise).expect("writes the noise");
+    let out = sitescan(&["slam2d", path.to_str().expect("utf-8")]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && !stderr.contains("panicked"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("noise.bin"), "{stderr}");
+}
