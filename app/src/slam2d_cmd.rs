@@ -57,6 +57,31 @@ pub struct Slam2dReport {
     /// Between the SLAM map (aligned by the ATE alignment) and a map built from the reference
     /// poses with the same scans.
     pub hausdorff: Option<Hausdorff>,
+    /// The scan whose motion since the previous scan differs most from the reference's.
+    pub worst_step: Option<WorstStep>,
+}
+
+/// The largest error of one scan-to-scan motion against the reference: where a run broke.
+#[derive(Debug, serde::Serialize)]
+pub struct WorstStep {
+    pub scan: usize,
+    pub trans_m: f64,
+    pub rot_deg: f64,
+}
+
+fn worst_step(estimate: &[Pose2], reference: &[Pose2]) -> Option<WorstStep> {
+    (1..estimate.len().min(reference.len()))
+        .map(|i| {
+            let e = estimate[i - 1].inverse() * estimate[i];
+            let r = reference[i - 1].inverse() * reference[i];
+            let d = r.inverse() * e;
+            WorstStep {
+                scan: i,
+                trans_m: d.translation.vector.norm(),
+                rot_deg: d.rotation.angle().abs().to_degrees(),
+            }
+        })
+        .max_by(|a, b| (a.trans_m + a.rot_deg / 10.0).total_cmp(&(b.trans_m + b.rot_deg / 10.0)))
 }
 
 /// Runs the SLAM on `file` and writes the optional map picture and MCAP.
@@ -120,6 +145,10 @@ pub fn run(
         rpe_rot_deg_per_m: rpe.as_ref().map(|r| r.rot_deg_per_m),
         rpe_segment_lengths_m: DEFAULT_RPE_SEGMENTS_M.to_vec(),
         hausdorff: map_hausdorff,
+        worst_step: log
+            .reference
+            .as_ref()
+            .and_then(|r| worst_step(&estimate, r)),
     })
 }
 
@@ -157,6 +186,12 @@ pub fn print_report(report: &Slam2dReport, json: bool) -> anyhow::Result<()> {
         );
     } else if let Some(ate) = report.ate_rmse_m {
         println!("ATE RMSE {ate:.3} m after rigid 2D alignment (path too short for the RPE)");
+    }
+    if let Some(w) = &report.worst_step {
+        println!(
+            "worst scan-to-scan motion vs the reference: scan {}, {:.3} m, {:.2} deg",
+            w.scan, w.trans_m, w.rot_deg
+        );
     }
     if let Some(h) = &report.hausdorff {
         println!(

@@ -144,7 +144,7 @@ fn parse_flaser(fields: &[&str], line: usize, range_max_m: f32) -> Result<Carmen
     let n: usize = count
         .parse()
         .map_err(|_| format!("FLASER beam count is `{count}`, not a whole number"))?;
-    if n < 2 || n > MAX_BEAMS {
+    if !(2..=MAX_BEAMS).contains(&n) {
         return Err(format!("FLASER beam count {n} is outside 2..={MAX_BEAMS}"));
     }
     let needed = 1 + n + 7;

@@ -128,13 +128,35 @@ impl LogOddsGrid {
         } else {
             ([0, 0], [self.width as i64 - 1, self.height as i64 - 1])
         };
+        // Grow by a margin and by half the present size, so that growth is amortised.
+        let grow = [
+            GROW_CELLS.max(self.width as i64 / 2),
+            GROW_CELLS.max(self.height as i64 / 2),
+        ];
+        let empty = self.width == 0;
         let new_lo = [
-            old_lo[0].min(lo[0] - GROW_CELLS),
-            old_lo[1].min(lo[1] - GROW_CELLS),
+            if empty || lo[0] < old_lo[0] {
+                lo[0] - grow[0]
+            } else {
+                old_lo[0]
+            },
+            if empty || lo[1] < old_lo[1] {
+                lo[1] - grow[1]
+            } else {
+                old_lo[1]
+            },
         ];
         let new_hi = [
-            old_hi[0].max(hi[0] + GROW_CELLS),
-            old_hi[1].max(hi[1] + GROW_CELLS),
+            if empty || hi[0] > old_hi[0] {
+                hi[0] + grow[0]
+            } else {
+                old_hi[0]
+            },
+            if empty || hi[1] > old_hi[1] {
+                hi[1] + grow[1]
+            } else {
+                old_hi[1]
+            },
         ];
         // Keep the old content where it was when the grid had some.
         let (new_lo, new_hi) = if self.width == 0 {

@@ -7,7 +7,8 @@
 
 use nalgebra::Point2;
 
-use super::gauss_newton::{match_scan, score};
+use super::correlative::search;
+use super::gauss_newton::{PosePrior, cost, match_scan};
 use super::multires::MultiResolutionMap;
 use super::params::SlamParams;
 use super::scan_points::endpoints_in_robot;
@@ -77,7 +78,7 @@ impl HectorSlam {
             None => odometry_prior.unwrap_or_else(Pose2::identity),
             Some(previous) => {
                 let previous = previous.world_from_robot;
-                let starts = self.starts(&previous, odometry_prior);
+                let starts = self.starts(&previous, &points, odometry_prior);
                 self.best_match(&points, &starts)
             }
         };
@@ -97,31 +98,42 @@ impl HectorSlam {
     }
 
     /// Start poses for matching: the odometry prediction alone when odometry is given, else
-    /// the constant-velocity prediction and the last pose, each turned by the yaw offsets.
-    fn starts(&self, previous: &Pose2, odometry: Option<Pose2>) -> Vec<Pose2> {
+    /// the constant-velocity prediction, the last pose and the correlative search's best poses
+    /// on the coarsest level around the last pose.
+    fn starts(
+        &self,
+        previous: &Pose2,
+        points: &[Point2<f64>],
+        odometry: Option<Pose2>,
+    ) -> Vec<Pose2> {
         if let (Some(odom), Some(last_odom)) = (odometry, self.last_odometry) {
             return vec![previous * (last_odom.inverse() * odom)];
         }
-        let predictions = [previous * self.last_step, *previous];
-        predictions
-            .iter()
-            .flat_map(|p| {
-                self.params
-                    .yaw_search_rad
-                    .iter()
-                    .map(move |&yaw| Pose2::new(p.translation.vector, p.rotation.angle() + yaw))
-            })
-            .collect()
+        let mut starts = vec![previous * self.last_step, *previous];
+        if let Some(coarsest) = self.map.levels().last() {
+            starts.extend(search(
+                coarsest,
+                points,
+                previous,
+                self.params.search_window_m,
+                self.params.search_window_rad,
+                self.params.search_candidates,
+            ));
+        }
+        starts
     }
 
     /// Matches from every start, coarse to fine, and keeps the best-scoring result.
+    /// The first start is the prediction and the centre of the motion prior.
     fn best_match(&self, points: &[Point2<f64>], starts: &[Pose2]) -> Pose2 {
         let levels = self.map.levels();
         let finest = self.map.finest();
-        let mut best = (
-            f64::NEG_INFINITY,
-            starts.first().copied().unwrap_or_default(),
-        );
+        let prediction = starts.first().copied().unwrap_or_default();
+        let prior = PosePrior {
+            world_from_robot: prediction,
+            weight: self.params.prior_weight_per_point * points.len() as f64,
+        };
+        let mut best = (f64::INFINITY, prediction);
         for start in starts {
             let mut pose = *start;
             for (i, level) in levels.iter().enumerate().rev() {
@@ -130,11 +142,11 @@ impl HectorSlam {
                 } else {
                     self.params.iterations_coarse
                 };
-                pose = match_scan(level, points, pose, iterations);
+                pose = match_scan(level, points, pose, iterations, Some(&prior));
             }
-            let s = score(finest, points, &pose);
-            if s > best.0 {
-                best = (s, pose);
+            let c = cost(finest, points, &pose, Some(&prior));
+            if c < best.0 {
+                best = (c, pose);
             }
         }
         best.1

@@ -2,7 +2,8 @@
 //! et al. 2011) on a multi-resolution log-odds occupancy map.
 //!
 //! Owns the map levels ([`grid`], [`multires`]), the bilinear map value and gradient
-//! ([`bilinear`]), Gauss-Newton matching ([`gauss_newton`]), the map update by ray casting
+//! ([`bilinear`]), Gauss-Newton matching ([`gauss_newton`]), the correlative search for its start
+//! without odometry ([`correlative`]), the map update by ray casting
 //! ([`ray_update`]), the scan endpoints ([`scan_points`]) and the pipeline that wires them
 //! ([`HectorSlam`]). It has no loop closure and reads no ground truth; trajectory and map
 //! errors are in [`crate::metrics`]. Reading logs is [`crate::io`]'s.
@@ -29,6 +30,7 @@
 //! ```
 
 pub mod bilinear;
+pub mod correlative;
 pub mod gauss_newton;
 pub mod grid;
 mod hector;

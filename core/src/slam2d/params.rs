@@ -31,10 +31,18 @@ pub struct SlamParams {
     pub log_odds_hit: f32,
     /// Log-odds added to a cell a beam passes: logit(0.4) (hector's free probability).
     pub log_odds_free: f32,
-    /// Without odometry: yaw offsets tried around the prediction, in radians, each matched on the
-    /// coarse levels; the best-scoring one is refined. Sub-sampled logs turn up to ~0.6 rad
-    /// between scans, beyond Gauss-Newton's basin from a single start.
-    pub yaw_search_rad: Vec<f64>,
+    /// Without odometry: half-width in x and y of the correlative search for the start around the
+    /// last pose. 2 m: sub-sampled logs (one scan per metre) move up to 1.8 m between scans.
+    pub search_window_m: f64,
+    /// ... and its half-width in yaw. 1.2 rad: those logs turn up to ~1.4 rad, 95 % under 0.85.
+    pub search_window_rad: f64,
+    /// Weight of the motion prior (the odometry or constant-velocity prediction) per endpoint,
+    /// per m^2 and rad^2: 1 m off the prediction costs as much as 2 % of the endpoints missing
+    /// the map, so it only decides what the map leaves open (along a featureless corridor).
+    pub prior_weight_per_point: f64,
+    /// How many of the search's best poses are refined by Gauss-Newton (the best final score
+    /// wins): corridors and repeated rooms give several near-equal peaks on the coarse level.
+    pub search_candidates: usize,
 }
 
 impl Default for SlamParams {
@@ -50,7 +58,10 @@ impl Default for SlamParams {
             map_update_angle_rad: 0.9,
             log_odds_hit: logit(0.9),
             log_odds_free: logit(0.4),
-            yaw_search_rad: vec![0.0, -0.25, 0.25, -0.5, 0.5],
+            search_window_m: 2.0,
+            search_window_rad: 1.2,
+            search_candidates: 4,
+            prior_weight_per_point: 0.02,
         }
     }
 }

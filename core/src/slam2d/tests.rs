@@ -95,7 +95,7 @@ fn gauss_newton_on_one_level_converges_from_a_small_offset() {
     let points = scan_points::endpoints_in_robot(&scan, &Pose2::identity(), 0.1, 30.0);
     map.integrate(Point2::origin(), &points, logit(0.9), logit(0.4));
     let start = pose(0.04, -0.03, 0.02);
-    let result = gauss_newton::match_scan(map.finest(), &points, start, 20);
+    let result = gauss_newton::match_scan(map.finest(), &points, start, 20, None);
     let (dt, dr) = error(&Pose2::identity(), &result);
     assert!(dt < 0.01 && dr < 0.006, "off by {dt} m, {dr} rad");
     assert!(
