@@ -1,5 +1,6 @@
-//! Evaluation against ground truth: detection precision, recall and F1 at IoU, visibility, and
-//! how much of each scaffold's surface a mission saw (coverage).
+//! Evaluation against ground truth: detection precision, recall and F1 at IoU, visibility, how
+//! much of each scaffold's surface a mission saw (coverage), map accuracy (`hausdorff`) and
+//! trajectory errors (`trajectory`: ATE, RPE).
 //!
 //! Owns the IoU of ground footprints (axis-aligned boxes as the paper's BEV boxes, and exact
 //! oriented rectangles), greedy one-to-one matching of detections to truths with the matched
@@ -9,7 +10,9 @@
 
 mod coverage;
 mod detection;
+pub mod hausdorff;
 mod iou;
+pub mod trajectory;
 mod visibility;
 
 pub use coverage::{CoverageCounter, CoverageParams, ScaffoldCoverage};
