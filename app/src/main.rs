@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 mod dataset_cmd;
 mod eval_cmd;
+mod explore_cmd;
 mod map_png;
 mod sim_cmd;
 
@@ -77,6 +78,23 @@ enum Command {
     Eval {
         #[command(subcommand)]
         what: EvalCommand,
+    },
+    /// Seed 1 in the simulator: the UGV explores a generated indoor building on its own (RRT
+    /// frontiers, 2D laser mapping), then the drone's path of greatest clearance is planned on
+    /// the map (Voronoi roadmap). Reports coverage, map accuracy, collisions and the path.
+    Explore {
+        /// Building seed A..B (B excluded) or one seed. Seeds from 10000 up are held out.
+        #[arg(long = "site", value_parser = eval_cmd::parse_sites)]
+        sites: std::ops::Range<u64>,
+        /// A small building (one or two rooms a side), for quick runs and tests.
+        #[arg(long)]
+        small: bool,
+        /// Stop exploring after this many simulated seconds.
+        #[arg(long, default_value_t = 1500.0)]
+        max_duration: f64,
+        /// Print JSON (keys documented in the README).
+        #[arg(long)]
+        json: bool,
     },
     /// Render a recording's registered map to a PNG: top and oblique views, coloured by height.
     MapPng {
@@ -160,6 +178,17 @@ fn main() -> ExitCode {
                 },
         }) => eval_cmd::evaluate(sites, &detector, bev_dir.as_deref())
             .and_then(|report| eval_cmd::print_report(&report, json)),
+        Some(Command::Explore {
+            sites,
+            small,
+            max_duration,
+            json,
+        }) => explore_cmd::run(&explore_cmd::ExploreArgs {
+            sites,
+            small,
+            max_duration_s: max_duration,
+        })
+        .and_then(|reports| explore_cmd::print(&reports, json)),
         Some(Command::MapPng { file, out, size }) => {
             map_png::run(&file, &out, size).map(|n| println!("{}: {n} map voxels", out.display()))
         }

@@ -14,18 +14,25 @@
 //! the scan distance; its authors name what it lacks: obstacle avoidance, path optimisation and
 //! general scan planning. This module is the answer to the three.
 //!
+//! Seed 1's pieces live in their own modules: [`brushfire`] (distance to the nearest obstacle
+//! and which one), [`voronoi`] (the generalized Voronoi diagram, its roadmap graph and the
+//! drone's path of greatest clearance) and [`explore`] (RRT frontier exploration).
+//!
 //! Does not own the mission state machine (`mission`, Fig. 6 itself), following a path (the
-//! robot base), exploration (RRT frontiers) or seed 1's Voronoi roadmap, and it never reads the
-//! simulator's world: everything comes from the map the robot registered.
+//! robot base), and it never reads the simulator's world: everything comes from the map the
+//! robot registered.
 
 mod astar;
+pub mod brushfire;
 mod clearance;
 mod cost;
+pub mod explore;
 mod replan;
 mod scan_points;
 mod smooth;
 mod tour;
 mod traversability;
+pub mod voronoi;
 
 #[cfg(test)]
 mod tests;

@@ -22,6 +22,7 @@ pub mod config;
 pub mod demo;
 pub mod fan;
 pub mod ground;
+pub mod indoor;
 pub mod layout;
 pub mod render;
 pub mod scaffold;
@@ -32,6 +33,7 @@ pub mod world;
 
 pub use config::{ConfigError, SiteConfig};
 pub use ground::Ground;
+pub use indoor::{IndoorConfig, IndoorSite, IndoorTruth};
 pub use render::render_top_view_png;
 pub use shapes::{Primitive, Shape};
 pub use site::Site;

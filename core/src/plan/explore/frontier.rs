@@ -1,0 +1,178 @@
+//! Frontier points turned into goals: the grid detector, clustering, information gain.
+//!
+//! Owns [`grid_frontiers`] (free cells beside unknown ones, rrt_exploration's image-based
+//! detector; it makes "no frontier left" a certainty where the random trees only make it
+//! likely), [`cluster`] (grid clustering: the points in each `tile_m` square become one
+//! cluster, represented by its point nearest the cluster mean) and [`information_gain_m2`]
+//! (unknown area within `radius_m` that is not behind an occupied cell: a flood fill through
+//! non-occupied cells, so the unseen inside of a wall or the outside of the building does not
+//! count, where rrt_exploration's square window would count it). Does not own the trees
+//! ([`super::rrt`]) or the ranking ([`super::Explorer`]).
+
+use std::collections::BTreeMap;
+
+use nalgebra::Point2;
+
+use crate::plan::brushfire::{GridFrame, OCCUPIED_PERCENT};
+use crate::types::OccupancyGrid;
+
+fn is_free(v: i8) -> bool {
+    (0..OCCUPIED_PERCENT).contains(&v)
+}
+
+/// Free cells with an unknown 4-neighbour, every `stride`-th row and column.
+pub fn grid_frontiers(grid: &OccupancyGrid, stride: usize) -> Vec<Point2<f64>> {
+    let frame = GridFrame::of(grid);
+    let stride = stride.max(1);
+    let (cols, rows) = (frame.cols, frame.rows);
+    let mut out = Vec::new();
+    for r in (1..rows.saturating_sub(1)).step_by(stride) {
+        for c in (1..cols.saturating_sub(1)).step_by(stride) {
+            let i = r * cols + c;
+            if !is_free(grid.data[i]) {
+                continue;
+            }
+            if [i - 1, i + 1, i - cols, i + cols]
+                .iter()
+                .any(|&j| grid.data[j] < 0)
+            {
+                out.push(frame.center_in_map(i));
+            }
+        }
+    }
+    out
+}
+
+/// A cluster of frontier points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cluster {
+    /// The member nearest the members' mean.
+    pub representative: Point2<f64>,
+    pub members: usize,
+}
+
+/// Grid clustering (see the module doc); clusters in tile order.
+pub fn cluster(points: &[Point2<f64>], tile_m: f64) -> Vec<Cluster> {
+    let mut tiles: BTreeMap<(i64, i64), Vec<Point2<f64>>> = BTreeMap::new();
+    for &p in points {
+        let key = ((p.x / tile_m).floor() as i64, (p.y / tile_m).floor() as i64);
+        tiles.entry(key).or_default().push(p);
+    }
+    tiles
+        .into_values()
+        .map(|members| {
+            let mean = members
+                .iter()
+                .fold(nalgebra::Vector2::zeros(), |s, p| s + p.coords)
+                / members.len() as f64;
+            let representative = *members
+                .iter()
+                .min_by(|a, b| {
+                    (a.coords - mean)
+                        .norm()
+                        .total_cmp(&(b.coords - mean).norm())
+                })
+                .unwrap_or(&members[0]);
+            Cluster {
+                representative,
+                members: members.len(),
+            }
+        })
+        .collect()
+}
+
+/// Unknown area (m^2) within `radius_m` of `p` reachable from it through non-occupied cells
+/// (4-connected); 0 when `p` lies on an occupied cell or outside the grid.
+pub fn information_gain_m2(grid: &OccupancyGrid, p: Point2<f64>, radius_m: f64) -> f64 {
+    let frame = GridFrame::of(grid);
+    let Some(start) = frame.cell_of(p) else {
+        return 0.0;
+    };
+    if grid.data[start] >= OCCUPIED_PERCENT {
+        return 0.0;
+    }
+    let k = (radius_m / frame.cell_m).ceil() as i64;
+    let side = (2 * k + 1) as usize;
+    let (sc, sr) = frame.col_row(start);
+    let mut seen = vec![false; side * side];
+    let local = |c: usize, r: usize| -> Option<usize> {
+        let (dc, dr) = (c as i64 - sc as i64, r as i64 - sr as i64);
+        (dc * dc + dr * dr <= k * k).then(|| ((dr + k) as usize) * side + (dc + k) as usize)
+    };
+    let mut stack = vec![start];
+    if let Some(l) = local(sc, sr) {
+        seen[l] = true;
+    }
+    let mut unknown = 0usize;
+    while let Some(i) = stack.pop() {
+        if grid.data[i] < 0 {
+            unknown += 1;
+        }
+        let (c, r) = frame.col_row(i);
+        let next = [
+            (c + 1 < frame.cols).then(|| (c + 1, r)),
+            c.checked_sub(1).map(|c| (c, r)),
+            (r + 1 < frame.rows).then(|| (c, r + 1)),
+            r.checked_sub(1).map(|r| (c, r)),
+        ];
+        for (nc, nr) in next.into_iter().flatten() {
+            let Some(l) = local(nc, nr) else { continue };
+            let j = frame.index(nc, nr);
+            if seen[l] || grid.data[j] >= OCCUPIED_PERCENT {
+                continue;
+            }
+            seen[l] = true;
+            stack.push(j);
+        }
+    }
+    unknown as f64 * frame.cell_m * frame.cell_m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::types::Pose3;
+
+    fn half_known() -> OccupancyGrid {
+        // 4 m x 2 m at 0.1 m: x < 2 m free, x >= 2 m unknown, except a wall at x = 1.0 m with
+        // unknown space sealed behind it at y >= 1 m.
+        let mut grid = OccupancyGrid::unknown("map", 0.1, 40, 20, Pose3::identity());
+        for r in 0..20 {
+            for c in 0..40 {
+                grid.data[r * 40 + c] = if c < 20 { 0 } else { -1 };
+            }
+        }
+        for r in 10..20 {
+            grid.data[r * 40 + 10] = 100;
+            for c in 0..10 {
+                grid.data[r * 40 + c] = -1;
+            }
+        }
+        for c in 0..10 {
+            grid.data[10 * 40 + c] = 100;
+        }
+        grid
+    }
+
+    #[test]
+    fn the_grid_detector_finds_the_free_unknown_border() {
+        let grid = half_known();
+        let f = grid_frontiers(&grid, 1);
+        assert!(f.iter().all(|p| (p.x - 1.95).abs() < 1e-6), "{f:?}");
+        assert_eq!(f.len(), 18, "rows 1..19 at x = 1.95 m");
+        let clusters = cluster(&f, 1.0);
+        assert_eq!(clusters.len(), 2);
+        assert_eq!(clusters.iter().map(|c| c.members).sum::<usize>(), 18);
+    }
+
+    #[test]
+    fn gain_counts_what_can_be_seen_not_what_is_behind_a_wall() {
+        let grid = half_known();
+        let at_border = information_gain_m2(&grid, Point2::new(1.95, 0.55), 1.0);
+        assert!(at_border > 1.0 && at_border < 1.7, "{at_border}");
+        // In front of the sealed pocket: the unknown behind the wall does not count.
+        let sealed = information_gain_m2(&grid, Point2::new(0.45, 0.85), 0.5);
+        assert_eq!(sealed, 0.0);
+        assert_eq!(information_gain_m2(&grid, Point2::new(1.05, 1.5), 1.0), 0.0);
+    }
+}

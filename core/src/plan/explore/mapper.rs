@@ -1,0 +1,232 @@
+//! A log-odds occupancy grid from 2D laser scans at given poses: the map exploration runs on
+//! when no SLAM gives one (in the simulator, with the true poses; said so in every output).
+//!
+//! Owns [`LogOddsMapper`] and [`MapperParams`]. Each beam is traced (Bresenham) from the
+//! laser's cell to its end point's: the cells on the way get the miss update, the end cell the
+//! hit update (Hector's `logit(0.4)` and `logit(0.9)`). Every beam is placed with the laser's
+//! pose at its own time (the caller hands a pose per offset into the scan), so a moving robot's
+//! walls stay straight. Beams without a return are skipped; returns beyond `max_range_m` clear
+//! free space up to there and mark nothing. Does not own scan matching (`slam2d` does).
+
+use nalgebra::{Isometry2, Point2};
+
+use crate::plan::brushfire::GridFrame;
+use crate::types::{LaserScan, OccupancyGrid, Pose2, Pose3, Time};
+
+/// Settings of the mapper.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct MapperParams {
+    /// 0.05 m: Hector's default resolution.
+    pub cell_m: f64,
+    /// Side of the square map centred on where mapping starts. 48 m: a building wing with room.
+    pub size_m: f64,
+    /// Log-odds added at a return. logit(0.9) = 2.2: one return marks a cell occupied.
+    pub hit_logodds: f32,
+    /// Log-odds added where a beam passes. logit(0.4) = -0.41: six passes clear one return.
+    pub miss_logodds: f32,
+    /// Log-odds stay within +-this, so a cell can still change its mind. 6: about 15 updates.
+    pub clamp_logodds: f32,
+    /// Returns farther than this only clear space. 8 m: the A1's range noise there (8 cm) is
+    /// about the map's accuracy bar; nearer returns of the same wall are better.
+    pub max_range_m: f64,
+}
+
+impl Default for MapperParams {
+    fn default() -> Self {
+        Self {
+            cell_m: 0.05,
+            size_m: 48.0,
+            hit_logodds: 2.197,
+            miss_logodds: -0.405,
+            clamp_logodds: 6.0,
+            max_range_m: 8.0,
+        }
+    }
+}
+
+/// A growing log-odds map.
+#[derive(Debug, Clone)]
+pub struct LogOddsMapper {
+    params: MapperParams,
+    frame: GridFrame,
+    logodds: Vec<f32>,
+    seen: Vec<bool>,
+    scans: usize,
+}
+
+impl LogOddsMapper {
+    /// An empty map centred on `center_in_map`.
+    pub fn new(center_in_map: Point2<f64>, params: MapperParams) -> LogOddsMapper {
+        let cell_m = params.cell_m.max(1e-3);
+        let side = (params.size_m / cell_m).ceil().max(1.0) as usize;
+        let half = side as f64 * cell_m * 0.5;
+        let frame = GridFrame {
+            cols: side,
+            rows: side,
+            cell_m,
+            map_from_grid: Isometry2::translation(center_in_map.x - half, center_in_map.y - half),
+        };
+        LogOddsMapper {
+            params,
+            frame,
+            logodds: vec![0.0; side * side],
+            seen: vec![false; side * side],
+            scans: 0,
+        }
+    }
+
+    pub fn frame(&self) -> &GridFrame {
+        &self.frame
+    }
+
+    pub fn scans(&self) -> usize {
+        self.scans
+    }
+
+    /// Adds one scan; `map_from_laser_at(s)` is the laser's planar pose `s` seconds after the
+    /// scan's stamp.
+    pub fn insert(&mut self, scan: &LaserScan, map_from_laser_at: impl Fn(f64) -> Pose2) {
+        self.scans += 1;
+        let max_range = self.params.max_range_m.min(f64::from(scan.range_max_m));
+        for (i, &r) in scan.ranges_m.iter().enumerate() {
+            if !scan.is_valid_range(r) {
+                continue;
+            }
+            let pose = map_from_laser_at(i as f64 * f64::from(scan.time_increment_s));
+            let a = f64::from(scan.beam_angle_rad(i));
+            let r = f64::from(r);
+            let hit = r <= max_range;
+            let end = pose * Point2::new(a.cos() * r.min(max_range), a.sin() * r.min(max_range));
+            self.trace(Point2::from(pose.translation.vector), end, hit);
+        }
+    }
+
+    /// Misses from `from` to `to`, a hit at `to` when `hit`.
+    fn trace(&mut self, from: Point2<f64>, to: Point2<f64>, hit: bool) {
+        let (a, b) = (self.frame.in_cells(from), self.frame.in_cells(to));
+        let (mut c, mut r) = (a.x.floor() as i64, a.y.floor() as i64);
+        let (c1, r1) = (b.x.floor() as i64, b.y.floor() as i64);
+        let (dc, dr) = ((c1 - c).abs(), -(r1 - r).abs());
+        let (sc, sr) = (if c < c1 { 1 } else { -1 }, if r < r1 { 1 } else { -1 });
+        let mut err = dc + dr;
+        let (cols, rows) = (self.frame.cols as i64, self.frame.rows as i64);
+        let p = &self.params;
+        loop {
+            let last = c == c1 && r == r1;
+            if c >= 0 && r >= 0 && c < cols && r < rows {
+                let i = (r * cols + c) as usize;
+                let delta = if last && hit {
+                    p.hit_logodds
+                } else {
+                    p.miss_logodds
+                };
+                self.logodds[i] =
+                    (self.logodds[i] + delta).clamp(-p.clamp_logodds, p.clamp_logodds);
+                self.seen[i] = true;
+            }
+            if last {
+                break;
+            }
+            let e2 = 2 * err;
+            if e2 >= dr {
+                err += dr;
+                c += sc;
+            }
+            if e2 <= dc {
+                err += dc;
+                r += sr;
+            }
+        }
+    }
+
+    /// The map as `nav_msgs/OccupancyGrid` (occupancy in percent, -1 never seen).
+    pub fn grid(&self, stamp: Time, frame_id: &str) -> OccupancyGrid {
+        let o = self.frame.map_from_grid.translation.vector;
+        let data = self
+            .logodds
+            .iter()
+            .zip(&self.seen)
+            .map(|(&l, &seen)| {
+                if !seen {
+                    OccupancyGrid::UNKNOWN
+                } else {
+                    (100.0 / (1.0 + (-l).exp())).round() as i8
+                }
+            })
+            .collect();
+        OccupancyGrid {
+            stamp,
+            frame_id: frame_id.to_string(),
+            resolution_m: self.frame.cell_m as f32,
+            width: self.frame.cols as u32,
+            height: self.frame.rows as u32,
+            map_from_grid: Pose3::translation(o.x, o.y, 0.0),
+            data,
+        }
+    }
+
+    /// Area of cells seen and more likely free than not, square metres.
+    pub fn free_area_m2(&self) -> f64 {
+        let n = self
+            .logodds
+            .iter()
+            .zip(&self.seen)
+            .filter(|(l, s)| **s && **l < 0.0)
+            .count();
+        n as f64 * self.frame.cell_m * self.frame.cell_m
+    }
+}
+
+/// Planar pose of a 3D pose, as the mapper wants it.
+pub fn planar(pose: &Pose3) -> Pose2 {
+    crate::types::pose2_from_pose3(pose)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::testworld::TestWorld;
+    use crate::sim::{Laser2d, Laser2dConfig};
+
+    #[test]
+    fn a_scan_in_a_square_room_maps_its_walls_and_frees_the_inside() {
+        let world = TestWorld::empty().square_room(3.0);
+        let mut laser = Laser2d::new(Laser2dConfig::default(), 1);
+        let mut mapper = LogOddsMapper::new(
+            Point2::origin(),
+            MapperParams {
+                size_m: 10.0,
+                ..MapperParams::default()
+            },
+        );
+        // Beams a degree apart leave gaps near far walls: scan from a few places.
+        for (x, y) in [
+            (0.0, 0.0),
+            (1.5, 1.5),
+            (-1.5, 1.5),
+            (-1.5, -1.5),
+            (1.5, -1.5),
+        ] {
+            let scan = laser.scan(&world, Time::ZERO, &|_| Pose3::translation(x, y, 0.3));
+            mapper.insert(&scan, |_| Pose2::translation(x, y));
+        }
+        let grid = mapper.grid(Time::ZERO, "map");
+        let at = |x: f64, y: f64| {
+            grid.get(grid.cell_at(Point2::new(x, y)).expect("inside"))
+                .expect("cell")
+        };
+        assert!(at(1.0, 0.5) < 50, "inside is free");
+        assert!(
+            at(2.99, 0.0) >= 65 || at(3.01, 0.0) >= 65,
+            "east wall occupied"
+        );
+        assert_eq!(
+            at(4.0, 0.0),
+            OccupancyGrid::UNKNOWN,
+            "behind the wall unknown"
+        );
+        let free = mapper.free_area_m2();
+        assert!(free > 33.0 && free < 36.5, "{free} m2 of a 36 m2 room");
+    }
+}

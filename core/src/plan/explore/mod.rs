@@ -1,0 +1,416 @@
+//! Seed 1's autonomous exploration: RRT frontier detection, clustering, and the choice of the
+//! next goal by information gain minus travel cost (rrt_exploration's detectors, filter and
+//! assigner, for one robot).
+//!
+//! Owns [`Explorer`] (one planning round: [`Explorer::plan`] takes the current occupancy grid
+//! and the robot's pose and answers a reachable goal with its path, or that no reachable
+//! frontier is left), its [`ExploreParams`], and the pieces, one per file: the log-odds
+//! [`mapper`] for runs without SLAM, the robot's configuration space and Dijkstra ([`nav`]),
+//! the RRT detectors ([`rrt`]) and the grid detector, clustering and gain ([`frontier`]).
+//! Deterministic: one seeded RNG, no threads, no clock. Does not own the robot's motion, the
+//! SLAM, or the simulator (the closed loop is wired at the edge, `sitescan explore`).
+//!
+//! A round: the robot's configuration space and the travel lengths from it; the global tree
+//! (rooted at the first pose, never reset) and the local tree (reset at the robot after each
+//! frontier) grow; stored frontier points whose gain fell under `min_gain_m2` are dropped (the
+//! filter); with them the grid detector's points are clustered; each cluster's representative
+//! gets its gain and a place to stand (the reachable cell nearest to it within
+//! `goal_search_m`, in line of sight); the assigner's score `gain_weight * gain - travel`, with
+//! the gain times `hysteresis_gain` near the current goal, picks the goal.
+
+pub mod frontier;
+pub mod mapper;
+pub mod nav;
+pub mod rrt;
+
+use nalgebra::Point2;
+use rand::SeedableRng;
+use rand_pcg::Pcg64;
+
+pub use frontier::{Cluster, cluster, grid_frontiers, information_gain_m2};
+pub use mapper::{LogOddsMapper, MapperParams};
+pub use nav::{NavGrid, NavParams, Reach};
+pub use rrt::RrtTree;
+
+use crate::plan::brushfire::{GridFrame, OCCUPIED_PERCENT};
+use crate::types::{OccupancyGrid, Pose2};
+
+/// Settings of exploration; rrt_exploration's defaults where it has one.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct ExploreParams {
+    pub nav: NavParams,
+    /// Steer length of the global tree. 1.0 m: crosses a room in a few steps.
+    pub global_eta_m: f64,
+    /// Steer length of the local tree. 0.5 m: finds the gaps near the robot.
+    pub local_eta_m: f64,
+    /// Samples per round for each tree.
+    pub global_samples: usize,
+    pub local_samples: usize,
+    /// Also cluster the grid detector's points (every `grid_stride`-th cell). On: "no
+    /// reachable frontier" is then checked on every free cell, not only where the trees went.
+    pub grid_detector: bool,
+    pub grid_stride: usize,
+    /// Clustering tile. 0.5 m: about rrt_exploration's mean-shift bandwidth (0.3 m) and the
+    /// robot's size.
+    pub tile_m: f64,
+    /// Radius of the information gain. 1.0 m: rrt_exploration's `info_radius`.
+    pub gain_radius_m: f64,
+    /// Frontiers with less visible unknown area are dropped. 0.2 m^2: rrt_exploration's filter.
+    pub min_gain_m2: f64,
+    /// The assigner's gain weight. 3.0: rrt_exploration's `info_multiplier`.
+    pub gain_weight: f64,
+    /// Near the current goal the gain counts this much more. 2.0 within 3 m: its hysteresis.
+    pub hysteresis_gain: f64,
+    pub hysteresis_radius_m: f64,
+    /// The robot stands at most this far from the frontier it goes to. 1.5 m: close enough for
+    /// the laser to see well past the frontier, far enough to find a cell the body fits.
+    pub goal_search_m: f64,
+    /// Waypoints handed to the base are this far apart.
+    pub waypoint_spacing_m: f64,
+    /// A frontier reached is not chosen again within this radius.
+    pub visited_radius_m: f64,
+}
+
+impl Default for ExploreParams {
+    fn default() -> Self {
+        Self {
+            nav: NavParams::default(),
+            global_eta_m: 1.0,
+            local_eta_m: 0.5,
+            global_samples: 150,
+            local_samples: 100,
+            grid_detector: true,
+            grid_stride: 2,
+            tile_m: 0.5,
+            gain_radius_m: 1.0,
+            min_gain_m2: 0.2,
+            gain_weight: 3.0,
+            hysteresis_gain: 2.0,
+            hysteresis_radius_m: 3.0,
+            goal_search_m: 1.5,
+            waypoint_spacing_m: 0.25,
+            visited_radius_m: 0.5,
+        }
+    }
+}
+
+/// The goal of one round.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Goal {
+    /// The cluster representative the robot goes to look at.
+    pub frontier_in_map: Point2<f64>,
+    /// Where it stands, the path's last point.
+    pub stand_in_map: Point2<f64>,
+    /// From the robot's cell to the stand point.
+    pub waypoints_in_map: Vec<Point2<f64>>,
+    pub gain_m2: f64,
+    pub travel_m: f64,
+    pub score: f64,
+}
+
+/// What a round decided.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Decision {
+    Goal(Goal),
+    /// No frontier the robot can reach is left; `unreachable` clusters remain beyond reach.
+    Done {
+        unreachable: usize,
+    },
+    /// The robot's own cell is not in the configuration space (the map closed in on it).
+    Stuck,
+}
+
+/// Exploration state between rounds.
+#[derive(Debug, Clone)]
+pub struct Explorer {
+    params: ExploreParams,
+    rng: Pcg64,
+    global: Option<RrtTree>,
+    local: Option<RrtTree>,
+    /// Frontier points the trees reported, one per cell.
+    stored: std::collections::BTreeMap<usize, Point2<f64>>,
+    visited: Vec<Point2<f64>>,
+    current: Option<Point2<f64>>,
+    rounds: usize,
+}
+
+impl Explorer {
+    pub fn new(params: ExploreParams, seed: u64) -> Explorer {
+        Explorer {
+            params,
+            rng: Pcg64::seed_from_u64(seed ^ 0x7272_7421),
+            global: None,
+            local: None,
+            stored: Default::default(),
+            visited: Vec::new(),
+            current: None,
+            rounds: 0,
+        }
+    }
+
+    pub fn params(&self) -> &ExploreParams {
+        &self.params
+    }
+
+    pub fn rounds(&self) -> usize {
+        self.rounds
+    }
+
+    /// The frontier points the trees hold now (for display).
+    pub fn frontier_points(&self) -> impl Iterator<Item = &Point2<f64>> {
+        self.stored.values()
+    }
+
+    /// The global tree's nodes (for display).
+    pub fn global_tree(&self) -> &[Point2<f64>] {
+        self.global.as_ref().map_or(&[], |t| t.nodes())
+    }
+
+    /// The robot got to the goal of `frontier_in_map`: it is not chosen again.
+    pub fn reached(&mut self, frontier_in_map: Point2<f64>) {
+        self.visited.push(frontier_in_map);
+        self.current = None;
+    }
+
+    fn is_visited(&self, p: Point2<f64>) -> bool {
+        self.visited
+            .iter()
+            .any(|v| (v - p).norm() < self.params.visited_radius_m)
+    }
+
+    /// One round (module doc).
+    pub fn plan(&mut self, grid: &OccupancyGrid, map_from_robot: &Pose2) -> Decision {
+        self.rounds += 1;
+        let p = self.params.clone();
+        let robot = Point2::from(map_from_robot.translation.vector);
+        let nav = NavGrid::new(grid, map_from_robot.rotation.angle(), &p.nav);
+        let Some(start) = nav.nearest_passable(robot, 0.5) else {
+            return Decision::Stuck;
+        };
+        let reach = nav.reach(start);
+        let frame = GridFrame::of(grid);
+
+        // Detectors.
+        let bounds = known_bounds(grid, &frame, 1.0);
+        let mut found = Vec::new();
+        if let Some(bounds) = bounds {
+            let global = self
+                .global
+                .get_or_insert_with(|| RrtTree::new(robot, p.global_eta_m));
+            global.grow(
+                grid,
+                bounds,
+                p.global_samples,
+                None,
+                &mut self.rng,
+                &mut found,
+            );
+            let local = self
+                .local
+                .get_or_insert_with(|| RrtTree::new(robot, p.local_eta_m));
+            local.grow(
+                grid,
+                bounds,
+                p.local_samples,
+                Some(robot),
+                &mut self.rng,
+                &mut found,
+            );
+        }
+        for f in found {
+            if let Some(i) = frame.cell_of(f) {
+                self.stored.insert(i, f);
+            }
+        }
+        // Filter.
+        let (min_gain, radius) = (p.min_gain_m2, p.gain_radius_m);
+        self.stored
+            .retain(|_, f| information_gain_m2(grid, *f, radius) >= min_gain);
+        let mut points: Vec<Point2<f64>> = self.stored.values().copied().collect();
+        if p.grid_detector {
+            points.extend(grid_frontiers(grid, p.grid_stride));
+        }
+        // Assign.
+        let mut best: Option<(Goal, usize)> = None;
+        let mut unreachable = 0;
+        for c in cluster(&points, p.tile_m) {
+            let f = c.representative;
+            if self.is_visited(f) {
+                continue;
+            }
+            let mut gain = information_gain_m2(grid, f, radius);
+            if gain < min_gain {
+                continue;
+            }
+            let Some(stand) = stand_cell(&nav, &reach, grid, f, p.goal_search_m) else {
+                unreachable += 1;
+                continue;
+            };
+            if self
+                .current
+                .is_some_and(|g| (g - f).norm() < p.hysteresis_radius_m)
+            {
+                gain *= p.hysteresis_gain;
+            }
+            let travel = reach.length_m(stand);
+            let score = p.gain_weight * gain - travel;
+            if best.as_ref().is_none_or(|(b, _)| score > b.score) {
+                let goal = Goal {
+                    frontier_in_map: f,
+                    stand_in_map: frame.center_in_map(stand),
+                    waypoints_in_map: Vec::new(),
+                    gain_m2: gain,
+                    travel_m: travel,
+                    score,
+                };
+                best = Some((goal, stand));
+            }
+        }
+        match best {
+            Some((mut goal, stand)) => {
+                // The path is traced once, for the winner.
+                goal.waypoints_in_map = reach
+                    .path_to(stand, p.waypoint_spacing_m)
+                    .unwrap_or_default();
+                self.current = Some(goal.frontier_in_map);
+                Decision::Goal(goal)
+            }
+            None => Decision::Done { unreachable },
+        }
+    }
+}
+
+/// The reachable cell nearest to `f` within `radius_m` that sees it (no occupied cell between).
+fn stand_cell(
+    nav: &NavGrid,
+    reach: &Reach,
+    grid: &OccupancyGrid,
+    f: Point2<f64>,
+    radius_m: f64,
+) -> Option<usize> {
+    let frame = *nav.frame();
+    let g = frame.in_cells(f);
+    let k = (radius_m / frame.cell_m).ceil() as i64;
+    let (c0, r0) = (g.x.floor() as i64, g.y.floor() as i64);
+    let mut cands: Vec<(f64, usize)> = Vec::new();
+    for r in (r0 - k)..=(r0 + k) {
+        for c in (c0 - k)..=(c0 + k) {
+            if c < 0 || r < 0 || c >= frame.cols as i64 || r >= frame.rows as i64 {
+                continue;
+            }
+            let i = frame.index(c as usize, r as usize);
+            if !reach.is_reachable(i) {
+                continue;
+            }
+            let d = (frame.center_in_map(i) - f).norm();
+            if d <= radius_m {
+                cands.push((d, i));
+            }
+        }
+    }
+    cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    cands
+        .into_iter()
+        .find(|&(_, i)| sees(grid, &frame, frame.center_in_map(i), f))
+        .map(|(_, i)| i)
+}
+
+/// No occupied cell on the segment (sampled every half cell).
+fn sees(grid: &OccupancyGrid, frame: &GridFrame, a: Point2<f64>, b: Point2<f64>) -> bool {
+    let n = ((b - a).norm() / (frame.cell_m * 0.5)).ceil().max(1.0) as usize;
+    (0..=n).all(|k| {
+        frame
+            .cell_of(a + (b - a) * (k as f64 / n as f64))
+            .is_some_and(|i| grid.data[i] < OCCUPIED_PERCENT)
+    })
+}
+
+/// The bounding box of the known cells, grown by `margin_m`; None when nothing is known.
+fn known_bounds(
+    grid: &OccupancyGrid,
+    frame: &GridFrame,
+    margin_m: f64,
+) -> Option<(Point2<f64>, Point2<f64>)> {
+    let (mut c0, mut r0, mut c1, mut r1) = (usize::MAX, usize::MAX, 0, 0);
+    for (i, &v) in grid.data.iter().enumerate() {
+        if v >= 0 {
+            let (c, r) = frame.col_row(i);
+            c0 = c0.min(c);
+            r0 = r0.min(r);
+            c1 = c1.max(c);
+            r1 = r1.max(r);
+        }
+    }
+    if c0 == usize::MAX {
+        return None;
+    }
+    let lo = frame.center_in_map(frame.index(c0, r0));
+    let hi = frame.center_in_map(frame.index(c1, r1));
+    let m = nalgebra::Vector2::new(margin_m, margin_m);
+    Some((lo - m, hi + m))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::types::Pose3;
+
+    /// A 6 m x 4 m room (0.05 m cells) whose east half is unknown, with the robot in the west.
+    fn half_seen_room() -> OccupancyGrid {
+        let (w, h) = (140u32, 100u32);
+        let mut grid =
+            OccupancyGrid::unknown("map", 0.05, w, h, Pose3::translation(-1.0, -1.0, 0.0));
+        for r in 0..h as usize {
+            for c in 0..w as usize {
+                let (x, y) = (c as f64 * 0.05 - 1.0, r as f64 * 0.05 - 1.0);
+                let wall = (x < 0.0 || x >= 6.0 || y < 0.0 || y >= 4.0)
+                    && (-0.05..6.05).contains(&x)
+                    && (-0.05..4.05).contains(&y);
+                grid.data[r * w as usize + c] = if wall && x < 3.0 {
+                    100
+                } else if (0.0..3.0).contains(&x) && (0.0..4.0).contains(&y) {
+                    0
+                } else {
+                    -1
+                };
+            }
+        }
+        grid
+    }
+
+    #[test]
+    fn the_explorer_sends_the_robot_to_the_unknown_half_and_is_done_once_it_is_known() {
+        let grid = half_seen_room();
+        let mut explorer = Explorer::new(ExploreParams::default(), 7);
+        let robot = Pose2::translation(1.0, 2.0);
+        let Decision::Goal(goal) = explorer.plan(&grid, &robot) else {
+            panic!("a goal expected");
+        };
+        assert!(goal.frontier_in_map.x > 2.8, "{:?}", goal.frontier_in_map);
+        assert!(goal.gain_m2 >= 0.2);
+        let last = goal.waypoints_in_map.last().expect("a path");
+        assert!((last - goal.stand_in_map).norm() < 1e-9);
+        assert!(goal.stand_in_map.x < 3.0 && goal.travel_m > 0.5);
+        // The same seed gives the same goal.
+        let mut again = Explorer::new(ExploreParams::default(), 7);
+        assert_eq!(again.plan(&grid, &robot), Decision::Goal(goal));
+
+        // The whole room known: nothing left.
+        let mut known = half_seen_room();
+        let frame = GridFrame::of(&known);
+        for i in 0..known.data.len() {
+            let p = frame.center_in_map(i);
+            if (0.0..6.0).contains(&p.x) && (0.0..4.0).contains(&p.y) {
+                known.data[i] = 0;
+            } else if (-0.05..6.05).contains(&p.x) && (-0.05..4.05).contains(&p.y) {
+                known.data[i] = 100;
+            }
+        }
+        let mut explorer = Explorer::new(ExploreParams::default(), 7);
+        assert_eq!(
+            explorer.plan(&known, &robot),
+            Decision::Done { unreachable: 0 }
+        );
+    }
+}
