@@ -19,7 +19,7 @@ use anyhow::Context;
 use nalgebra::Point2;
 use rayon::prelude::*;
 use serde::Serialize;
-use sitescan_core::plan::brushfire::{Brushfire, GridFrame, Obstacles};
+use sitescan_core::plan::brushfire::{Brushfire, GridFrame, OCCUPIED_PERCENT, Obstacles, is_free};
 use sitescan_core::plan::distance_transform_m;
 use sitescan_core::plan::explore::{
     Decision, ExploreParams, Explorer, LogOddsMapper, MapperParams,
@@ -66,10 +66,12 @@ pub struct ExploreReport {
     pub mapping: &'static str,
     pub explored_fraction: f64,
     pub hausdorff_m: f64,
-    /// Directed: the farthest map wall cell from a true wall, and the farthest true wall from
-    /// the map.
+    /// Directed: the farthest map wall cell from a true wall, and the farthest true wall cell
+    /// from the map's walls (walls: occupied cells bordering free space, see `wall_distances`).
     pub hausdorff_map_to_truth_m: f64,
     pub hausdorff_truth_to_map_m: f64,
+    /// The same with every occupied map cell, also those inside walls (see `wall_distances`).
+    pub hausdorff_all_occupied_m: f64,
     /// 95th percentile of both directed distances together.
     pub wall_distance_p95_m: f64,
     pub ate_rmse_m: Option<f64>,
@@ -246,6 +248,7 @@ fn explore_site(
         hausdorff_m: walls.map_to_truth_m.max(walls.truth_to_map_m),
         hausdorff_map_to_truth_m: walls.map_to_truth_m,
         hausdorff_truth_to_map_m: walls.truth_to_map_m,
+        hausdorff_all_occupied_m: walls.all_occupied_m,
         wall_distance_p95_m: walls.p95_m,
         ate_rmse_m: None,
         duration_s: sim.elapsed_s(),
@@ -325,6 +328,7 @@ struct Truth {
 struct WallDistances {
     map_to_truth_m: f64,
     truth_to_map_m: f64,
+    all_occupied_m: f64,
     p95_m: f64,
 }
 
@@ -372,13 +376,13 @@ impl Truth {
         self.reference_free.iter().filter(|v| **v).count() as f64 * self.frame.cell_m.powi(2)
     }
 
-    /// Share of the reference free cells the map holds as free.
+    /// Share of the reference free cells the map holds as known free.
     fn explored_fraction(&self, grid: &OccupancyGrid) -> f64 {
         let (mut total, mut known) = (0usize, 0usize);
         for (i, &f) in self.reference_free.iter().enumerate() {
             if f {
                 total += 1;
-                known += usize::from((0..50).contains(&grid.data[i]));
+                known += usize::from(is_free(grid.data[i]));
             }
         }
         if total == 0 {
@@ -388,20 +392,29 @@ impl Truth {
         }
     }
 
-    /// Hausdorff distance between the map's occupied cells and the reference walls (both sets
-    /// of cell centres; exact Euclidean distance transforms instead of a kd-tree).
+    /// Hausdorff distance between the map's walls and the reference walls, both as the
+    /// occupied cells that border free space (cell centres; exact Euclidean distance transforms
+    /// instead of a kd-tree). A wall is compared as seen from the room: range noise that lands a
+    /// return behind the wall's face makes occupied cells inside the wall, which the map's own
+    /// free space never borders; `all_occupied_m` keeps them, for comparison.
     fn wall_distances(&self, grid: &OccupancyGrid) -> WallDistances {
         let (cols, rows) = (self.frame.cols, self.frame.rows);
-        let occupied: Vec<bool> = grid.data.iter().map(|&v| v >= 65).collect();
-        let map_distance = distance_transform_m(cols, rows, self.frame.cell_m, |i| occupied[i]);
+        let occupied: Vec<bool> = grid.data.iter().map(|&v| v >= OCCUPIED_PERCENT).collect();
+        let free: Vec<bool> = grid.data.iter().map(|&v| is_free(v)).collect();
+        let walls: Vec<bool> = (0..cols * rows)
+            .map(|i| occupied[i] && self.frame.neighbours(i).any(|(j, _)| free[j]))
+            .collect();
+        let map_distance = distance_transform_m(cols, rows, self.frame.cell_m, |i| walls[i]);
         let mut all = Vec::new();
-        let mut map_to_truth = 0.0f64;
-        let mut truth_to_map = 0.0f64;
+        let (mut map_to_truth, mut truth_to_map, mut all_occupied) = (0.0f64, 0.0f64, 0.0f64);
         for i in 0..cols * rows {
             if occupied[i] {
                 let d = f64::from(self.wall_distance_m[i]);
-                map_to_truth = map_to_truth.max(d);
-                all.push(d);
+                all_occupied = all_occupied.max(d);
+                if walls[i] {
+                    map_to_truth = map_to_truth.max(d);
+                    all.push(d);
+                }
             }
             if self.reference_walls[i] {
                 let d = f64::from(map_distance[i]);
@@ -417,6 +430,7 @@ impl Truth {
         WallDistances {
             map_to_truth_m: map_to_truth,
             truth_to_map_m: truth_to_map,
+            all_occupied_m: all_occupied.max(truth_to_map),
             p95_m,
         }
     }

@@ -20,13 +20,23 @@ use crate::types::{OccupancyGrid, pose2_from_pose3};
 /// `occupied_thresh` of 0.65.
 pub const OCCUPIED_PERCENT: i8 = 65;
 
+/// Cells under this occupancy (percent) are known free: map_server's `free_thresh` of 0.196.
+/// Between the two a cell is uncertain (one stray pass through a wall's inside leaves it at 40).
+pub const FREE_PERCENT: i8 = 20;
+
+/// Seen and known free (`0 <= v < FREE_PERCENT`).
+pub fn is_free(value: i8) -> bool {
+    (0..FREE_PERCENT).contains(&value)
+}
+
 /// What counts as an obstacle in an occupancy grid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Obstacles {
     /// Occupied cells only.
     Occupied,
-    /// Occupied and unknown cells (the drone never flies where the map has not looked).
+    /// Every cell not known free: occupied, uncertain and unknown (the drone never flies where
+    /// the map has not looked).
     OccupiedOrUnknown,
 }
 
@@ -34,7 +44,7 @@ impl Obstacles {
     pub fn is_obstacle(self, value: i8) -> bool {
         match self {
             Obstacles::Occupied => value >= OCCUPIED_PERCENT,
-            Obstacles::OccupiedOrUnknown => value < 0 || value >= OCCUPIED_PERCENT,
+            Obstacles::OccupiedOrUnknown => !is_free(value),
         }
     }
 }

@@ -13,12 +13,8 @@ use std::collections::BTreeMap;
 
 use nalgebra::Point2;
 
-use crate::plan::brushfire::{GridFrame, OCCUPIED_PERCENT};
+use crate::plan::brushfire::{GridFrame, OCCUPIED_PERCENT, is_free};
 use crate::types::OccupancyGrid;
-
-fn is_free(v: i8) -> bool {
-    (0..OCCUPIED_PERCENT).contains(&v)
-}
 
 /// Free cells with an unknown 4-neighbour, every `stride`-th row and column.
 pub fn grid_frontiers(grid: &OccupancyGrid, stride: usize) -> Vec<Point2<f64>> {

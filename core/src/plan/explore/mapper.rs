@@ -10,7 +10,7 @@
 
 use nalgebra::{Isometry2, Point2};
 
-use crate::plan::brushfire::GridFrame;
+use crate::plan::brushfire::{GridFrame, is_free};
 use crate::types::{LaserScan, OccupancyGrid, Pose2, Pose3, Time};
 
 /// Settings of the mapper.
@@ -143,18 +143,7 @@ impl LogOddsMapper {
     /// The map as `nav_msgs/OccupancyGrid` (occupancy in percent, -1 never seen).
     pub fn grid(&self, stamp: Time, frame_id: &str) -> OccupancyGrid {
         let o = self.frame.map_from_grid.translation.vector;
-        let data = self
-            .logodds
-            .iter()
-            .zip(&self.seen)
-            .map(|(&l, &seen)| {
-                if !seen {
-                    OccupancyGrid::UNKNOWN
-                } else {
-                    (100.0 / (1.0 + (-l).exp())).round() as i8
-                }
-            })
-            .collect();
+        let data = (0..self.logodds.len()).map(|i| self.value(i)).collect();
         OccupancyGrid {
             stamp,
             frame_id: frame_id.to_string(),
@@ -166,13 +155,19 @@ impl LogOddsMapper {
         }
     }
 
-    /// Area of cells seen and more likely free than not, square metres.
+    /// A cell's occupancy in percent, -1 never seen.
+    fn value(&self, i: usize) -> i8 {
+        if self.seen[i] {
+            (100.0 / (1.0 + (-self.logodds[i]).exp())).round() as i8
+        } else {
+            OccupancyGrid::UNKNOWN
+        }
+    }
+
+    /// Area of the known free cells ([`is_free`]), square metres.
     pub fn free_area_m2(&self) -> f64 {
-        let n = self
-            .logodds
-            .iter()
-            .zip(&self.seen)
-            .filter(|(l, s)| **s && **l < 0.0)
+        let n = (0..self.logodds.len())
+            .filter(|&i| is_free(self.value(i)))
             .count();
         n as f64 * self.frame.cell_m * self.frame.cell_m
     }
@@ -216,7 +211,7 @@ mod tests {
             grid.get(grid.cell_at(Point2::new(x, y)).expect("inside"))
                 .expect("cell")
         };
-        assert!(at(1.0, 0.5) < 50, "inside is free");
+        assert!(is_free(at(1.0, 0.5)), "inside is free");
         assert!(
             at(2.99, 0.0) >= 65 || at(3.01, 0.0) >= 65,
             "east wall occupied"

@@ -1,7 +1,7 @@
 //! Where the UGV can go on an occupancy grid, and how far each place is.
 //!
 //! Owns [`NavGrid`] (the grid's free cells where the robot's body, a box that keeps its heading
-//! as seed 1's mecanum UGV does, plus a margin, touches no occupied or unknown cell: the exact
+//! as seed 1's mecanum UGV does, plus a margin, touches no cell that is not known free: the exact
 //! configuration space of a translating box, by a summed-area table) and [`Reach`] (Dijkstra
 //! from the robot over it, with a cost that keeps the robot off the walls, and the path back).
 //! Does not own the map or the choice of goal.
@@ -11,13 +11,9 @@ use std::collections::BinaryHeap;
 
 use nalgebra::Point2;
 
-use crate::plan::brushfire::GridFrame;
+use crate::plan::brushfire::{GridFrame, is_free};
 use crate::plan::distance_transform_m;
 use crate::types::OccupancyGrid;
-
-/// A cell at or above this occupancy (percent) blocks the robot: anything more likely occupied
-/// than free.
-pub const BLOCKED_PERCENT: i8 = 50;
 
 /// The robot's body for planning; defaults for seed 1's UGV ([`crate::sim::RobotParams::ugv`]).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -29,9 +25,11 @@ pub struct NavParams {
     /// corners by a few centimetres and the map's walls are a cell thick.
     pub margin_m: f64,
     /// Steps nearer than this to the edge of the free space cost more. 0.5 m: the robot keeps
-    /// to the middle of doors and corridors.
+    /// to the middle of doors and corridors, where the follower's corner cutting (up to 0.1 m
+    /// with the base's 0.3 m carrot) stays within the margin.
     pub comfort_m: f64,
-    /// `w` of that cost: `1 + w (1/(d + 0.1) - 1/(comfort + 0.1))`.
+    /// `w` of that cost: `1 + w (1/(d + 0.1) - 1/(comfort + 0.1))`. 1.0: a metre at the edge of
+    /// the free space costs about ten in the open.
     pub clearance_weight: f64,
 }
 
@@ -41,7 +39,7 @@ impl Default for NavParams {
             half_extents_m: [0.35, 0.3],
             margin_m: 0.1,
             comfort_m: 0.5,
-            clearance_weight: 0.3,
+            clearance_weight: 1.0,
         }
     }
 }
@@ -72,7 +70,7 @@ impl NavGrid {
             let mut run = 0u32;
             for col in 0..cols {
                 let v = grid.data[r * cols + col];
-                run += u32::from(!(0..BLOCKED_PERCENT).contains(&v));
+                run += u32::from(!is_free(v));
                 sat[(r + 1) * w + col + 1] = sat[r * w + col + 1] + run;
             }
         }
