@@ -39,6 +39,9 @@ const SLICE_S: f64 = 0.1;
 const RECORD_S: f64 = 5.0;
 /// Exploration speed. 0.5 m/s: a scan (0.18 s) then spans 9 cm of motion.
 const SPEED_MPS: f64 = 0.5;
+/// The robot stands this long before the first round: about eight scans, so the cells around
+/// it are known free (four passes) rather than uncertain.
+const INITIAL_SCAN_S: f64 = 1.5;
 /// Rounds in a row without a cell to stand on before giving up.
 const MAX_STUCK: usize = 5;
 
@@ -134,7 +137,7 @@ fn explore_site(
     let mut poses: VecDeque<(Time, Pose3)> = VecDeque::new();
     let mut collisions = 0u64;
     let mut goal_frontier: Option<Point2<f64>> = None;
-    let mut next_plan_s = 0.3;
+    let mut next_plan_s = INITIAL_SCAN_S;
     let mut next_record_s = 0.0;
     let mut stuck = 0usize;
     let mut samples = Vec::new();

@@ -243,8 +243,8 @@ mod tests {
         let bf = Brushfire::new(f, |i| obstacles[i]);
         let exact = distance_transform_m(60, 45, 0.1, |i| obstacles[i]);
         let mut worst = 0.0f64;
-        for i in 0..f.len() {
-            let err = bf.clearance_m(i) - f64::from(exact[i]);
+        for (i, &e) in exact.iter().enumerate() {
+            let err = bf.clearance_m(i) - f64::from(e);
             assert!(err > -1e-6, "cell {i}: brushfire below the exact distance");
             worst = worst.max(err);
             let o = bf.nearest_obstacle(i).expect("an obstacle");

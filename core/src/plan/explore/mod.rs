@@ -364,7 +364,7 @@ mod tests {
         for r in 0..h as usize {
             for c in 0..w as usize {
                 let (x, y) = (c as f64 * 0.05 - 1.0, r as f64 * 0.05 - 1.0);
-                let wall = (x < 0.0 || x >= 6.0 || y < 0.0 || y >= 4.0)
+                let wall = !((0.0..6.0).contains(&x) && (0.0..4.0).contains(&y))
                     && (-0.05..6.05).contains(&x)
                     && (-0.05..4.05).contains(&y);
                 grid.data[r * w as usize + c] = if wall && x < 3.0 {
