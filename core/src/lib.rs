@@ -21,10 +21,13 @@
 //! - [`mission`]: the one pipeline (seed 0, Fig. 6): sensor messages in, events and robot
 //!   commands out, operator commands applied, a journal of every decision.
 //! - [`sim`]: simulated construction sites, sensors, robots and their ground truth.
+//! - [`link`]: the live link's protocol (Foxglove WebSocket), the operator command and its
+//!   acknowledgement; a pure codec, the sockets are the app's.
 
 pub mod bev;
 pub mod detect;
 pub mod io;
+pub mod link;
 pub mod map;
 pub mod metrics;
 pub mod mission;

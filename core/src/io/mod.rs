@@ -38,6 +38,7 @@ pub use msgs::{Message, MessageKind, decode, encode};
 pub use ply::{PlyError, PlyFormat, write_ply};
 pub use raw::{BlockInfo, BlockSource, Catalog, Channel, MessageEncoding, RawMessage};
 pub use roles::{Role, RoleAssignment, RoleOverride, RoleSource, TopicRole, assign_roles};
+pub use schemas::ros2msg;
 
 use crate::types::Time;
 
