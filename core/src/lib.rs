@@ -23,8 +23,11 @@
 //! - [`sim`]: simulated construction sites, sensors, robots and their ground truth.
 //! - [`link`]: the live link's protocol (Foxglove WebSocket), the operator command and its
 //!   acknowledgement; a pure codec, the sockets are the app's.
+//! - [`closed_loop`]: the simulator closing the loop around a mission (headless runs, the
+//!   workstation's live site, the simulated robot behind the live link).
 
 pub mod bev;
+pub mod closed_loop;
 pub mod detect;
 pub mod io;
 pub mod link;
