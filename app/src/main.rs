@@ -6,9 +6,12 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod connect_cmd;
 mod dataset_cmd;
 mod eval_cmd;
+mod link;
 mod map_png;
+mod robot_cmd;
 mod sim_cmd;
 
 use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
@@ -77,6 +80,52 @@ enum Command {
     Eval {
         #[command(subcommand)]
         what: EvalCommand,
+    },
+    /// Run the simulated robot and its mission core behind the live link: a Foxglove WebSocket
+    /// server (ROS 2 CDR topics, operator commands on /sitescan/operator, teleop on /cmd_vel).
+    Robot {
+        /// Site seed (without it: the built-in demo site).
+        #[arg(long = "site")]
+        seed: Option<u64>,
+        /// Address to listen on; beyond loopback a --token is required. Port 0 picks a free one.
+        #[arg(long, default_value = "127.0.0.1:8765")]
+        listen: std::net::SocketAddr,
+        /// Clients must send it (`Authorization: Bearer T` or `?token=T`).
+        #[arg(long)]
+        token: Option<String>,
+        /// Stop after this many simulated seconds (default: when the mission is done).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
+    /// Connect to a robot (or any Foxglove WebSocket server) without a window and report what
+    /// arrived: per topic type, count, rate; latency, dropped and malformed counts.
+    Connect {
+        /// ws://HOST:PORT
+        url: String,
+        /// Seconds to stay connected.
+        #[arg(long, default_value_t = 10.0)]
+        duration: f64,
+        /// Print JSON (keys documented in the README).
+        #[arg(long)]
+        json: bool,
+        /// Record every message that arrives, as it came, into this MCAP.
+        #[arg(long, value_name = "OUT.mcap")]
+        record: Option<PathBuf>,
+        /// Sent as `Authorization: Bearer T`.
+        #[arg(long)]
+        token: Option<String>,
+        /// Subscribe to every channel, not only those with a topic role and sitescan's own.
+        #[arg(long)]
+        all: bool,
+        /// Stop when the first connection ends instead of reconnecting.
+        #[arg(long)]
+        once: bool,
+        /// An operator command to send (wire JSON, docs/operator-protocol.md); repeatable.
+        #[arg(long = "command", value_name = "JSON")]
+        commands: Vec<String>,
+        /// Send this many teleop twists at 10 Hz and report their round trip.
+        #[arg(long, default_value_t = 0)]
+        teleop_probe: usize,
     },
     /// Render a recording's registered map to a PNG: top and oblique views, coloured by height.
     MapPng {
@@ -160,6 +209,45 @@ fn main() -> ExitCode {
                 },
         }) => eval_cmd::evaluate(sites, &detector, bev_dir.as_deref())
             .and_then(|report| eval_cmd::print_report(&report, json)),
+        Some(Command::Robot {
+            seed,
+            listen,
+            token,
+            duration,
+        }) => robot_cmd::run(&robot_cmd::RobotArgs {
+            seed,
+            listen,
+            token,
+            duration_s: duration,
+        }),
+        Some(Command::Connect {
+            url,
+            duration,
+            json,
+            record,
+            token,
+            all,
+            once,
+            commands,
+            teleop_probe,
+        }) => connect_cmd::run(&connect_cmd::ConnectArgs {
+            url: url.clone(),
+            duration_s: duration,
+            token,
+            all,
+            once,
+            record,
+            commands,
+            teleop_probe,
+            json,
+        })
+        .and_then(|connected| {
+            if connected {
+                Ok(())
+            } else {
+                Err(anyhow::anyhow!("never connected to {url}"))
+            }
+        }),
         Some(Command::MapPng { file, out, size }) => {
             map_png::run(&file, &out, size).map(|n| println!("{}: {n} map voxels", out.display()))
         }

@@ -1,0 +1,801 @@
+//! The workstation side's client of the Foxglove protocol: one thread per connection that
+//! connects, subscribes by topic role, decodes, publishes operator commands and teleop, and
+//! reconnects.
+//!
+//! Owns the client socket (sync `tungstenite`, non-blocking after the upgrade), the choice of
+//! subscriptions, decoding into the core's types (`io::decode` for `cdr`/`ros1` channels, JSON
+//! values for `json` ones), retries of unacknowledged operator commands, the link's counters
+//! ([`LinkStats`]), reconnection with backoff, and the optional MCAP recording of what arrived
+//! (`record`). What the messages mean is the caller's.
+//!
+//! Use from a UI or a command:
+//! ```ignore
+//! let client = LinkClient::connect("ws://127.0.0.1:8765", ClientOptions::default());
+//! client.send_operator(OperatorCommand::new("c1", Action::Replan));
+//! client.send_twist(Twist::planar(0.3, 0.0, 0.0));
+//! while let Ok(event) = client.events().recv_timeout(Duration::from_millis(50)) {
+//!     match event { LinkEvent::Message(m) => { /* m.topic, m.role, m.payload */ } _ => {} }
+//! }
+//! let stats = client.stats(); // state, latency, dropped, pending commands
+//! ```
+//! The events channel is bounded ([`ClientOptions::event_capacity`]): when the caller falls
+//! behind, new events are dropped (messages counted in `dropped`) rather than queued without
+//! bound; the counters in [`LinkStats`] stay exact whatever the caller reads.
+
+use std::collections::{BTreeMap, HashMap};
+use std::io::ErrorKind;
+use std::net::{TcpStream, ToSocketAddrs};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{
+    Receiver, Sender, SyncSender, TryRecvError, TrySendError, channel, sync_channel,
+};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use sitescan_core::io::{
+    Message as RosMessage, MessageEncoding, MessageKind, Role, assign_roles, decode,
+};
+use sitescan_core::link::frame::encode_client_message_data;
+use sitescan_core::link::handshake::SUBPROTOCOLS;
+use sitescan_core::link::operator::{
+    OPERATOR_ACK_TOPIC, OPERATOR_JSON_SCHEMA, OPERATOR_SCHEMA_NAME, OPERATOR_TOPIC, encode_command,
+};
+use sitescan_core::link::ros::{CMD_VEL_TOPIC, TWIST_ROS2MSG, TWIST_SCHEMA_NAME, encode_twist_cdr};
+use sitescan_core::link::{
+    ClientChannel, ClientMessage, OperatorAck, ServerBinary, ServerChannel, ServerInfo,
+    ServerMessage, Subscription,
+};
+use sitescan_core::mission::OperatorCommand;
+use sitescan_core::types::{Time, Twist};
+use tungstenite::client::IntoClientRequest;
+use tungstenite::http::HeaderValue;
+use tungstenite::{Message, WebSocket};
+
+use super::record::LiveRecorder;
+use super::server::websocket_config;
+
+/// Which channels to subscribe to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SubscribeTo {
+    /// Topics with a role (`io::roles`, ground truth excluded) and sitescan's own `/sitescan/*`
+    /// topics (mission state, acknowledgements).
+    Roles,
+    /// Every channel the server advertises.
+    All,
+}
+
+#[derive(Debug, Clone)]
+pub struct ClientOptions {
+    /// Sent as `Authorization: Bearer` on the upgrade.
+    pub token: Option<String>,
+    pub subscribe: SubscribeTo,
+    /// Messages the caller may leave unread before new ones are dropped.
+    pub event_capacity: usize,
+    /// An operator command not acknowledged after this long is sent again.
+    pub retry_after: Duration,
+    /// First and longest wait between reconnection attempts (doubling in between).
+    pub backoff_min: Duration,
+    pub backoff_max: Duration,
+    /// Record every message that arrives, as it came, into this MCAP.
+    pub record: Option<PathBuf>,
+}
+
+impl Default for ClientOptions {
+    fn default() -> Self {
+        Self {
+            token: None,
+            subscribe: SubscribeTo::Roles,
+            // About 10 s of a 200 Hz IMU plus clouds: a UI frame hitch never loses data.
+            event_capacity: 4096,
+            // Well above a loopback or Wi-Fi round trip; short enough to feel responsive.
+            retry_after: Duration::from_secs(1),
+            backoff_min: Duration::from_millis(250),
+            // A robot restarting takes seconds; don't wait much longer than that to see it back.
+            backoff_max: Duration::from_secs(4),
+            record: None,
+        }
+    }
+}
+
+/// A decoded payload.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Payload {
+    Ros(RosMessage),
+    Json(serde_json::Value),
+    /// A type or encoding sitescan does not decode (carried, counted).
+    Undecoded,
+}
+
+/// One message that arrived.
+#[derive(Debug, Clone)]
+pub struct LinkMessage {
+    pub topic: Arc<str>,
+    pub schema_name: Arc<str>,
+    pub role: Option<Role>,
+    pub log_time: Time,
+    pub received: Instant,
+    /// Wall-clock receive time minus log time, ms, when the server stamps with the wall clock
+    /// (within a minute of ours: sitescan's robot and foxglove_bridge do, a replayed file not).
+    pub latency_ms: Option<f64>,
+    pub payload: Payload,
+}
+
+/// What the client tells its user.
+#[derive(Debug, Clone)]
+pub enum LinkEvent {
+    Connected {
+        server: ServerInfo,
+        subprotocol: String,
+    },
+    /// The link went down; the client is reconnecting (everything received stays the caller's).
+    Disconnected {
+        reason: String,
+    },
+    /// The server's channels changed (all of them now known, and which are subscribed).
+    Channels {
+        channels: Vec<ServerChannel>,
+        subscribed: Vec<String>,
+    },
+    Message(LinkMessage),
+    /// The robot answered an operator command; `round_trip` from its first sending.
+    Ack {
+        ack: OperatorAck,
+        round_trip: Duration,
+    },
+    /// A `status` message of the server.
+    Status {
+        level: u8,
+        message: String,
+    },
+}
+
+/// Where the link stands.
+#[derive(Debug, Clone, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LinkState {
+    #[default]
+    Connecting,
+    Connected,
+    Down,
+}
+
+/// Per topic counters.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct TopicStats {
+    pub schema_name: String,
+    pub count: u64,
+    pub bytes: u64,
+    pub decode_errors: u64,
+    pub first_received_s: Option<f64>,
+    pub last_received_s: Option<f64>,
+}
+
+/// The link's counters, read with [`LinkClient::stats`].
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct LinkStats {
+    pub state: LinkState,
+    pub server_name: Option<String>,
+    pub subprotocol: Option<String>,
+    pub last_error: Option<String>,
+    pub connects: u64,
+    pub topics: BTreeMap<String, TopicStats>,
+    /// Messages the caller did not read in time (events channel full).
+    pub dropped: u64,
+    /// Frames that did not parse or decode (skipped).
+    pub malformed: u64,
+    /// Wall-clock receive time minus log time of the latest message, ms, when the server stamps
+    /// messages with the wall clock (within a minute of ours); else None.
+    pub latency_ms: Option<f64>,
+    /// Round trip of the latest acknowledged operator command, ms.
+    pub ack_round_trip_ms: Option<f64>,
+    /// Operator commands sent and not yet acknowledged, by id.
+    pub pending: Vec<String>,
+    pub acked: u64,
+    pub retries: u64,
+    /// Seconds since the client started, for the per-topic times.
+    pub elapsed_s: f64,
+}
+
+enum Outgoing {
+    Operator(OperatorCommand),
+    Twist(Twist),
+}
+
+/// A connection to a robot or any Foxglove WebSocket server (see the module doc).
+pub struct LinkClient {
+    out: Sender<Outgoing>,
+    events: Receiver<LinkEvent>,
+    stats: Arc<Mutex<LinkStats>>,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl LinkClient {
+    /// Starts connecting to `url` (`ws://HOST:PORT[/path][?token=T]`) in the background; never
+    /// fails here: a bad URL or a refused connection shows as `Down` with its reason, retried.
+    pub fn connect(url: &str, options: ClientOptions) -> LinkClient {
+        let (out_tx, out_rx) = channel();
+        let (ev_tx, ev_rx) = sync_channel(options.event_capacity.max(16));
+        let stats = Arc::new(Mutex::new(LinkStats::default()));
+        let stop = Arc::new(AtomicBool::new(false));
+        let mut worker = Worker {
+            url: url.to_string(),
+            options,
+            out: out_rx,
+            events: ev_tx,
+            stats: stats.clone(),
+            stop: stop.clone(),
+            started: Instant::now(),
+            pending: BTreeMap::new(),
+            recorder: None,
+        };
+        let thread = std::thread::Builder::new()
+            .name("link-client".into())
+            .spawn(move || worker.run())
+            .ok();
+        LinkClient {
+            out: out_tx,
+            events: ev_rx,
+            stats,
+            stop,
+            thread,
+        }
+    }
+
+    pub fn events(&self) -> &Receiver<LinkEvent> {
+        &self.events
+    }
+
+    /// Sends an operator command; it is sent again every `retry_after` (and after a reconnect)
+    /// until the robot acknowledges it. Teleop goes through [`Self::send_twist`].
+    pub fn send_operator(&self, command: OperatorCommand) {
+        let _ = self.out.send(Outgoing::Operator(command));
+    }
+
+    /// Sends one teleop twist on `/cmd_vel` at once (not retried: the next twist supersedes it,
+    /// and the robot stops by itself 0.5 s after the last one).
+    pub fn send_twist(&self, twist: Twist) {
+        let _ = self.out.send(Outgoing::Twist(twist));
+    }
+
+    pub fn stats(&self) -> LinkStats {
+        self.stats.lock().map(|s| s.clone()).unwrap_or_default()
+    }
+
+    /// Closes the link (and finishes the recording).
+    pub fn close(mut self) {
+        self.shutdown();
+    }
+
+    fn shutdown(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for LinkClient {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+struct PendingCommand {
+    json: String,
+    first_sent: Instant,
+    last_sent: Option<Instant>,
+}
+
+struct Worker {
+    url: String,
+    options: ClientOptions,
+    out: Receiver<Outgoing>,
+    events: SyncSender<LinkEvent>,
+    stats: Arc<Mutex<LinkStats>>,
+    stop: Arc<AtomicBool>,
+    started: Instant,
+    pending: BTreeMap<String, PendingCommand>,
+    recorder: Option<LiveRecorder>,
+}
+
+/// One connection's channels and subscriptions.
+#[derive(Default)]
+struct Session {
+    channels: HashMap<u64, ServerChannel>,
+    /// subscription id -> (channel id, topic, schema, kind, encoding, role)
+    subs: HashMap<u32, SubInfo>,
+    next_sub: u32,
+    can_publish: bool,
+    operator_channel: Option<u32>,
+    cmd_vel_channel: Option<u32>,
+}
+
+struct SubInfo {
+    channel: ServerChannel,
+    topic: Arc<str>,
+    schema_name: Arc<str>,
+    kind: Option<MessageKind>,
+    role: Option<Role>,
+}
+
+impl Worker {
+    fn update(&self, f: impl FnOnce(&mut LinkStats)) {
+        if let Ok(mut s) = self.stats.lock() {
+            s.elapsed_s = self.started.elapsed().as_secs_f64();
+            f(&mut s);
+        }
+    }
+
+    /// Link events wait for room (they are few); messages are dropped when the caller lags.
+    fn emit(&self, e: LinkEvent) {
+        if matches!(e, LinkEvent::Message(_)) {
+            match self.events.try_send(e) {
+                Ok(()) | Err(TrySendError::Disconnected(_)) => {}
+                Err(TrySendError::Full(_)) => self.update(|s| s.dropped += 1),
+            }
+        } else {
+            let _ = self.events.try_send(e);
+        }
+    }
+
+    fn run(&mut self) {
+        if let Some(path) = self.options.record.clone() {
+            match LiveRecorder::create(&path) {
+                Ok(r) => self.recorder = Some(r),
+                Err(e) => self.update(|s| s.last_error = Some(format!("recording: {e:#}"))),
+            }
+        }
+        let mut backoff = self.options.backoff_min;
+        while !self.stop.load(Ordering::Relaxed) {
+            self.update(|s| s.state = LinkState::Connecting);
+            let reason = match self.open() {
+                Ok((mut ws, proto)) => {
+                    backoff = self.options.backoff_min;
+                    self.update(|s| {
+                        s.connects += 1;
+                        s.subprotocol = Some(proto.clone());
+                    });
+                    let r = self.session(&mut ws, proto);
+                    let _ = ws.close(None);
+                    let _ = ws.flush();
+                    r
+                }
+                Err(e) => e,
+            };
+            if self.stop.load(Ordering::Relaxed) {
+                break;
+            }
+            self.update(|s| {
+                s.state = LinkState::Down;
+                s.last_error = Some(reason.clone());
+            });
+            self.emit(LinkEvent::Disconnected { reason });
+            // Keep taking commands while down: they wait as pending and go out on reconnect.
+            let until = Instant::now() + backoff;
+            while Instant::now() < until && !self.stop.load(Ordering::Relaxed) {
+                let _ = self.take_outgoing(None, &mut Session::default());
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            backoff = (backoff * 2).min(self.options.backoff_max);
+        }
+        if let Some(r) = self.recorder.take()
+            && let Err(e) = r.finish()
+        {
+            self.update(|s| s.last_error = Some(format!("recording: {e:#}")));
+        }
+    }
+
+    fn open(&self) -> Result<(WebSocket<TcpStream>, String), String> {
+        let mut request = self
+            .url
+            .as_str()
+            .into_client_request()
+            .map_err(|e| format!("bad URL {}: {e}", self.url))?;
+        let headers = request.headers_mut();
+        headers.insert(
+            "sec-websocket-protocol",
+            HeaderValue::from_str(&SUBPROTOCOLS.join(", ")).map_err(|e| e.to_string())?,
+        );
+        if let Some(t) = &self.options.token {
+            headers.insert(
+                "authorization",
+                HeaderValue::from_str(&format!("Bearer {t}"))
+                    .map_err(|_| "the token has characters a header cannot carry".to_string())?,
+            );
+        }
+        let uri = request.uri();
+        let host = uri
+            .host()
+            .ok_or_else(|| format!("no host in {}", self.url))?;
+        let host = host.trim_start_matches('[').trim_end_matches(']');
+        let port = uri.port_u16().unwrap_or(80);
+        let addr = (host, port)
+            .to_socket_addrs()
+            .map_err(|e| format!("cannot resolve {host}: {e}"))?
+            .next()
+            .ok_or_else(|| format!("{host} has no address"))?;
+        let stream = TcpStream::connect_timeout(&addr, Duration::from_secs(3))
+            .map_err(|e| format!("cannot connect to {addr}: {e}"))?;
+        let _ = stream.set_nodelay(true);
+        let _ = stream.set_read_timeout(Some(Duration::from_secs(5)));
+        let (ws, response) =
+            tungstenite::client::client_with_config(request, stream, Some(websocket_config()))
+                .map_err(|e| match e {
+                    tungstenite::HandshakeError::Failure(tungstenite::Error::Http(r)) => format!(
+                        "upgrade refused: HTTP {} {}",
+                        r.status(),
+                        r.body()
+                            .as_ref()
+                            .map(|b| String::from_utf8_lossy(b).into_owned())
+                            .unwrap_or_default()
+                    ),
+                    e => format!("upgrade failed: {e}"),
+                })?;
+        let proto = response
+            .headers()
+            .get("sec-websocket-protocol")
+            .and_then(|v| v.to_str().ok())
+            .unwrap_or("")
+            .to_string();
+        ws.get_ref()
+            .set_nonblocking(true)
+            .map_err(|e| format!("socket: {e}"))?;
+        Ok((ws, proto))
+    }
+
+    /// One connection, until it ends; returns why.
+    fn session(&mut self, ws: &mut WebSocket<TcpStream>, proto: String) -> String {
+        let mut session = Session::default();
+        let mut proto = Some(proto);
+        loop {
+            if self.stop.load(Ordering::Relaxed) {
+                return "closed".into();
+            }
+            let mut busy = false;
+            loop {
+                match ws.read() {
+                    Ok(Message::Text(t)) => {
+                        busy = true;
+                        if let Err(e) = self.on_text(ws, &mut session, t.as_str(), &mut proto) {
+                            return e;
+                        }
+                    }
+                    Ok(Message::Binary(b)) => {
+                        busy = true;
+                        self.on_binary(&session, &b);
+                    }
+                    Ok(Message::Close(_)) => return "server closed the connection".into(),
+                    Ok(_) => {}
+                    Err(tungstenite::Error::Io(e)) if e.kind() == ErrorKind::WouldBlock => break,
+                    Err(e) => return format!("read: {e}"),
+                }
+            }
+            if let Err(e) = self.take_outgoing(Some(ws), &mut session) {
+                return e;
+            }
+            match ws.flush() {
+                Ok(()) => {}
+                Err(tungstenite::Error::Io(e)) if e.kind() == ErrorKind::WouldBlock => {}
+                Err(e) => return format!("write: {e}"),
+            }
+            if !busy {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+    }
+
+    fn send(ws: &mut WebSocket<TcpStream>, msg: Message) -> Result<(), String> {
+        match ws.write(msg) {
+            Ok(()) => Ok(()),
+            Err(tungstenite::Error::Io(e)) if e.kind() == ErrorKind::WouldBlock => Ok(()),
+            Err(e) => Err(format!("write: {e}")),
+        }
+    }
+
+    /// Takes new commands and twists, and (when connected) sends them and due retries.
+    fn take_outgoing(
+        &mut self,
+        mut ws: Option<&mut WebSocket<TcpStream>>,
+        session: &mut Session,
+    ) -> Result<(), String> {
+        loop {
+            match self.out.try_recv() {
+                Ok(Outgoing::Operator(c)) => match encode_command(&c) {
+                    Ok(json) => {
+                        self.pending.insert(
+                            c.id.clone(),
+                            PendingCommand {
+                                json,
+                                first_sent: Instant::now(),
+                                last_sent: None,
+                            },
+                        );
+                    }
+                    Err(e) => self.update(|s| s.last_error = Some(e.to_string())),
+                },
+                Ok(Outgoing::Twist(t)) => {
+                    if let (Some(ws), Some(ch)) = (ws.as_deref_mut(), session.cmd_vel_channel) {
+                        let frame = encode_client_message_data(ch, &encode_twist_cdr(&t));
+                        Self::send(ws, Message::binary(frame))?;
+                    }
+                }
+                Err(TryRecvError::Empty | TryRecvError::Disconnected) => break,
+            }
+        }
+        if let (Some(ws), Some(ch)) = (ws, session.operator_channel) {
+            let now = Instant::now();
+            let mut retried = 0;
+            for p in self.pending.values_mut() {
+                let due = p
+                    .last_sent
+                    .is_none_or(|t| now.duration_since(t) >= self.options.retry_after);
+                if due {
+                    if p.last_sent.is_some() {
+                        retried += 1;
+                    }
+                    p.last_sent = Some(now);
+                    let frame = encode_client_message_data(ch, p.json.as_bytes());
+                    Self::send(ws, Message::binary(frame))?;
+                }
+            }
+            if retried > 0 {
+                self.update(|s| s.retries += retried);
+            }
+        }
+        let pending: Vec<String> = self.pending.keys().cloned().collect();
+        self.update(|s| s.pending = pending);
+        Ok(())
+    }
+
+    fn on_text(
+        &mut self,
+        ws: &mut WebSocket<TcpStream>,
+        session: &mut Session,
+        text: &str,
+        proto: &mut Option<String>,
+    ) -> Result<(), String> {
+        let msg = match ServerMessage::parse(text) {
+            Ok(m) => m,
+            Err(e) => {
+                self.update(|s| {
+                    s.malformed += 1;
+                    s.last_error = Some(e.to_string());
+                });
+                return Ok(());
+            }
+        };
+        match msg {
+            ServerMessage::ServerInfo(info) => {
+                session.can_publish = info.has(sitescan_core::link::Capability::ClientPublish);
+                self.update(|s| {
+                    s.state = LinkState::Connected;
+                    s.server_name = Some(info.name.clone());
+                });
+                if session.can_publish {
+                    let operator = ClientChannel {
+                        id: 1,
+                        topic: OPERATOR_TOPIC.into(),
+                        encoding: "json".into(),
+                        schema_name: OPERATOR_SCHEMA_NAME.into(),
+                        schema: Some(OPERATOR_JSON_SCHEMA.into()),
+                        schema_encoding: Some("jsonschema".into()),
+                    };
+                    let cmd_vel = ClientChannel {
+                        id: 2,
+                        topic: CMD_VEL_TOPIC.into(),
+                        encoding: "cdr".into(),
+                        schema_name: TWIST_SCHEMA_NAME.into(),
+                        schema: Some(TWIST_ROS2MSG.into()),
+                        schema_encoding: Some("ros2msg".into()),
+                    };
+                    let adv = ClientMessage::Advertise {
+                        channels: vec![operator, cmd_vel],
+                    };
+                    Self::send(ws, Message::text(adv.to_json()))?;
+                    session.operator_channel = Some(1);
+                    session.cmd_vel_channel = Some(2);
+                    // Everything pending goes out again on this connection.
+                    for p in self.pending.values_mut() {
+                        p.last_sent = None;
+                    }
+                }
+                self.emit(LinkEvent::Connected {
+                    server: info,
+                    subprotocol: proto.take().unwrap_or_default(),
+                });
+            }
+            ServerMessage::Advertise { channels } => {
+                for c in channels {
+                    session.channels.insert(c.id, c);
+                }
+                self.subscribe_new(ws, session)?;
+            }
+            ServerMessage::Unadvertise { channel_ids } => {
+                for id in &channel_ids {
+                    session.channels.remove(id);
+                }
+                session
+                    .subs
+                    .retain(|_, s| !channel_ids.contains(&s.channel.id));
+            }
+            ServerMessage::Status { level, message, .. } => {
+                self.emit(LinkEvent::Status { level, message })
+            }
+            ServerMessage::RemoveStatus { .. } | ServerMessage::Other { .. } => {}
+        }
+        Ok(())
+    }
+
+    fn wanted(&self, role: Option<Role>, topic: &str) -> bool {
+        match self.options.subscribe {
+            SubscribeTo::All => true,
+            SubscribeTo::Roles => {
+                let own =
+                    topic.starts_with("/sitescan/") && !topic.starts_with("/sitescan/ground_truth");
+                own || role.is_some_and(|r| r != Role::GroundTruth)
+            }
+        }
+    }
+
+    fn subscribe_new(
+        &mut self,
+        ws: &mut WebSocket<TcpStream>,
+        session: &mut Session,
+    ) -> Result<(), String> {
+        let mut all: Vec<&ServerChannel> = session.channels.values().collect();
+        all.sort_by_key(|c| c.id);
+        let roles = assign_roles(
+            all.iter()
+                .map(|c| (c.topic.as_str(), c.schema_name.as_str())),
+            &[],
+        );
+        let subscribed: Vec<u64> = session.subs.values().map(|s| s.channel.id).collect();
+        let mut new = Vec::new();
+        for c in &all {
+            let role = roles.role_of(&c.topic);
+            if subscribed.contains(&c.id) || !self.wanted(role, &c.topic) {
+                continue;
+            }
+            let id = session.next_sub;
+            session.next_sub += 1;
+            new.push(Subscription {
+                id,
+                channel_id: c.id,
+            });
+            if let Some(r) = self.recorder.as_mut()
+                && let Err(e) = r.add_channel(c)
+            {
+                self.update(|s| s.last_error = Some(format!("recording: {e:#}")));
+            }
+            let kind = match c.encoding.as_str() {
+                "cdr" | "ros1" => MessageKind::from_schema_name(&c.schema_name),
+                _ => None,
+            };
+            session.subs.insert(
+                id,
+                SubInfo {
+                    channel: (*c).clone(),
+                    topic: Arc::from(c.topic.as_str()),
+                    schema_name: Arc::from(c.schema_name.as_str()),
+                    kind,
+                    role,
+                },
+            );
+        }
+        let channels: Vec<ServerChannel> = all.iter().map(|c| (*c).clone()).collect();
+        let mut topics: Vec<String> = session.subs.values().map(|s| s.topic.to_string()).collect();
+        topics.sort();
+        if !new.is_empty() {
+            Self::send(
+                ws,
+                Message::text(ClientMessage::Subscribe { subscriptions: new }.to_json()),
+            )?;
+        }
+        self.emit(LinkEvent::Channels {
+            channels,
+            subscribed: topics,
+        });
+        Ok(())
+    }
+
+    fn on_binary(&mut self, session: &Session, data: &[u8]) {
+        let received = Instant::now();
+        let (sub_id, log_time_ns, payload) = match ServerBinary::decode(data) {
+            Ok(ServerBinary::MessageData {
+                subscription_id,
+                log_time_ns,
+                payload,
+            }) => (subscription_id, log_time_ns, payload),
+            Ok(ServerBinary::Time { .. } | ServerBinary::Other { .. }) => return,
+            Err(e) => {
+                self.update(|s| {
+                    s.malformed += 1;
+                    s.last_error = Some(e.to_string());
+                });
+                return;
+            }
+        };
+        let Some(sub) = session.subs.get(&sub_id) else {
+            // A message for a subscription of an earlier connection or never made: skipped.
+            self.update(|s| s.malformed += 1);
+            return;
+        };
+        if let Some(r) = self.recorder.as_mut()
+            && let Err(e) = r.write(sub.channel.id, log_time_ns, payload)
+        {
+            self.update(|s| s.last_error = Some(format!("recording: {e:#}")));
+        }
+        let decoded = match (sub.kind, sub.channel.encoding.as_str()) {
+            (Some(kind), enc) => {
+                let enc = if enc == "cdr" {
+                    MessageEncoding::Cdr
+                } else {
+                    MessageEncoding::Ros1
+                };
+                decode(kind, enc, payload)
+                    .map(Payload::Ros)
+                    .map_err(|e| e.to_string())
+            }
+            (None, "json") => serde_json::from_slice(payload)
+                .map(Payload::Json)
+                .map_err(|e| e.to_string()),
+            (None, _) => Ok(Payload::Undecoded),
+        };
+        let now_s = self.started.elapsed().as_secs_f64();
+        let wall_ns = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map(|d| d.as_nanos() as i128)
+            .unwrap_or(0);
+        let age_ms = (wall_ns - log_time_ns as i128) as f64 / 1e6;
+        let topic = sub.topic.to_string();
+        let schema = sub.schema_name.to_string();
+        let ok = decoded.is_ok();
+        self.update(|s| {
+            let t = s.topics.entry(topic).or_default();
+            t.schema_name = schema;
+            t.count += 1;
+            t.bytes += payload.len() as u64;
+            t.first_received_s.get_or_insert(now_s);
+            t.last_received_s = Some(now_s);
+            if !ok {
+                t.decode_errors += 1;
+                s.malformed += 1;
+            }
+            if age_ms.abs() < 60_000.0 {
+                s.latency_ms = Some(age_ms);
+            }
+        });
+        let payload = match decoded {
+            Ok(p) => p,
+            Err(e) => {
+                self.update(|s| s.last_error = Some(format!("{}: {e}", sub.topic)));
+                return;
+            }
+        };
+        if &*sub.topic == OPERATOR_ACK_TOPIC
+            && let Payload::Json(v) = &payload
+            && let Ok(ack) = serde_json::from_value::<OperatorAck>(v.clone())
+            && let Some(p) = self.pending.remove(&ack.id)
+        {
+            let round_trip = received.duration_since(p.first_sent);
+            self.update(|s| {
+                s.acked += 1;
+                s.ack_round_trip_ms = Some(round_trip.as_secs_f64() * 1e3);
+                s.pending.retain(|id| *id != ack.id);
+            });
+            self.emit(LinkEvent::Ack { ack, round_trip });
+        }
+        self.emit(LinkEvent::Message(LinkMessage {
+            topic: sub.topic.clone(),
+            schema_name: sub.schema_name.clone(),
+            role: sub.role,
+            log_time: Time::from_log_time(log_time_ns),
+            received,
+            latency_ms: (age_ms.abs() < 60_000.0).then_some(age_ms),
+            payload,
+        }));
+    }
+}

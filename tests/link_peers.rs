@@ -1,0 +1,134 @@
+//! The workstation's live-link client against the protocol's real peers: the Foxglove reference
+//! server (`mcap-play` of npm `@foxglove/ws-protocol-examples`) and the Foxglove SDK's server
+//! (PyPI `foxglove-sdk`), each serving a real recording from ../shared/data. What arrives must be
+//! what opening the file gives.
+
+mod link_support;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command;
+use std::time::Duration;
+
+use link_support::*;
+use sitescan_core::io::Recording;
+
+const HUSKY: &str = "husky-imu-odom/test1_ros2.mcap";
+
+fn shared(rel: &str) -> std::path::PathBuf {
+    let p = repo_root().join("../shared/data").join(rel);
+    assert!(p.exists(), "real recording {} is missing", p.display());
+    p
+}
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let d = repo_root().join("target/test-scratch").join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch dir");
+    d
+}
+
+/// Per topic message counts of a recording, as `sitescan` reads it.
+fn file_counts(path: &Path) -> BTreeMap<String, u64> {
+    let rec = Recording::open(path).expect("open the recording");
+    let mut counts = BTreeMap::new();
+    for raw in rec.raw_messages() {
+        let raw = raw.expect("read a message");
+        let topic = rec.topic_of(&raw).expect("topic").to_string();
+        *counts.entry(topic).or_insert(0) += 1;
+    }
+    counts
+}
+
+#[test]
+fn client_receives_what_the_python_foxglove_sdk_server_serves_from_a_real_recording() {
+    let Some(python) = sdk_python_or_skip("foxglove-sdk peer") else {
+        return;
+    };
+    let file = shared(HUSKY);
+    let mut cmd = Command::new(python);
+    cmd.arg(repo_root().join("tests/peers/fg_sdk_serve.py"))
+        .arg(&file);
+    let server = Proc::spawn(cmd);
+    let (port, seen) = server.wait_line(Duration::from_secs(30), |l| {
+        l.strip_prefix("PORT ")
+            .and_then(|p| p.trim().parse::<u16>().ok())
+    });
+    let port = port.unwrap_or_else(|| panic!("the SDK server did not start: {seen:#?}"));
+    let out = scratch("link_sdk_peer");
+    let record = out.join("live.mcap");
+    let report = connect_json(
+        &format!("ws://127.0.0.1:{port}"),
+        &[
+            "--all",
+            "--duration",
+            "60",
+            "--once",
+            "--record",
+            record.to_str().unwrap(),
+        ],
+    );
+    // The SDK server only speaks foxglove.sdk.v1: the client offered both and got it.
+    assert_eq!(report["subprotocol"], "foxglove.sdk.v1", "{report:#}");
+    let want = file_counts(&file);
+    assert_eq!(topic_counts(&report), want, "{report:#}");
+    assert_eq!(report["malformed"], 0, "{report:#}");
+    // The recording of the live session has the same messages, byte for byte as they came.
+    assert_eq!(file_counts(&record), want);
+    let rec = Recording::open(&record).expect("open the live recording");
+    let decoded_errors = rec.messages().filter(|m| m.is_err()).count();
+    assert_eq!(decoded_errors, 0);
+}
+
+#[test]
+fn client_shows_the_topics_and_counts_of_a_recording_served_by_mcap_play() {
+    let Some(modules) = node_peers_or_skip("mcap-play peer") else {
+        return;
+    };
+    let Some(python) = sdk_python_or_skip("mcap-play peer (slicing)") else {
+        return;
+    };
+    // mcap-play plays in real time whatever its --rate says: serve the first 8 s of the real
+    // recording, copied byte for byte by the Python `mcap` writer.
+    let dir = scratch("link_mcap_play");
+    let file = dir.join("husky_first_8s.mcap");
+    let sliced = Command::new(python)
+        .arg(repo_root().join("tests/peers/mcap_slice.py"))
+        .arg(shared(HUSKY))
+        .arg(&file)
+        .arg("8")
+        .status()
+        .expect("run mcap_slice.py");
+    assert!(sliced.success());
+    let server = Proc::spawn(node_example(
+        &modules,
+        &["mcap-play", file.to_str().unwrap()],
+    ));
+    let (port, seen) = server.wait_line(Duration::from_secs(30), |l| {
+        l.strip_prefix("SITESCAN_WS_PORT=")
+            .and_then(|p| p.trim().parse::<u16>().ok())
+    });
+    let port = port.unwrap_or_else(|| panic!("mcap-play did not start: {seen:#?}"));
+    let report = connect_json(
+        &format!("ws://127.0.0.1:{port}"),
+        &["--all", "--duration", "40", "--once"],
+    );
+    assert_eq!(report["subprotocol"], "foxglove.websocket.v1", "{report:#}");
+    let want = file_counts(&file);
+    let got = topic_counts(&report);
+    assert_eq!(
+        got.keys().collect::<Vec<_>>(),
+        want.keys().collect::<Vec<_>>(),
+        "{report:#}"
+    );
+    // mcap-play starts playing when the client connects, before its subscription can arrive:
+    // at most the first few messages of the file can be missed, never more, never extra.
+    for (topic, n) in &want {
+        let g = got[topic];
+        assert!(
+            g <= *n && g + 5 >= *n,
+            "{topic}: {g} of {n} messages: {report:#}"
+        );
+    }
+    assert_eq!(report["malformed"], 0, "{report:#}");
+}
