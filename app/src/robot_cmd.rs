@@ -164,6 +164,8 @@ struct Robot<'a> {
     next_tf_s: f64,
     next_slow_s: f64,
     teleop_count: u64,
+    /// Twists not applied because a newer one was already waiting.
+    superseded_twists: u64,
     unused_topics: BTreeSet<String>,
     malformed: u64,
     statics: Vec<TransformStamped>,
@@ -407,6 +409,10 @@ impl Robot<'_> {
     }
 }
 
+fn is_twist(e: &ServerEvent) -> bool {
+    matches!(e, ServerEvent::Published { topic, .. } if topic == CMD_VEL_TOPIC)
+}
+
 pub fn run(args: &RobotArgs) -> anyhow::Result<()> {
     // Refuse a bad listen address before the minutes of building a site and a mission.
     sitescan_core::link::check_listen(args.listen, args.token.as_deref())?;
@@ -457,6 +463,7 @@ pub fn run(args: &RobotArgs) -> anyhow::Result<()> {
         next_tf_s: 0.0,
         next_slow_s: 0.0,
         teleop_count: 0,
+        superseded_twists: 0,
         unused_topics: BTreeSet::new(),
         malformed: 0,
         statics,
@@ -475,7 +482,20 @@ pub fn run(args: &RobotArgs) -> anyhow::Result<()> {
         loop {
             let wait = due.saturating_duration_since(Instant::now());
             match events.recv_timeout(wait) {
-                Ok(e) => robot.on_event(e),
+                Ok(first) => {
+                    // Everything queued behind it too; of the twists only the newest counts (a
+                    // twist supersedes the one before), so a backlog never replays old motion.
+                    let mut batch = vec![first];
+                    batch.extend(events.try_iter());
+                    let newest_twist = batch.iter().rposition(is_twist);
+                    for (i, e) in batch.into_iter().enumerate() {
+                        if is_twist(&e) && Some(i) != newest_twist {
+                            robot.superseded_twists += 1;
+                            continue;
+                        }
+                        robot.on_event(e);
+                    }
+                }
                 Err(RecvTimeoutError::Timeout) => break,
                 Err(RecvTimeoutError::Disconnected) => anyhow::bail!("the link server stopped"),
             }
@@ -491,10 +511,12 @@ pub fn run(args: &RobotArgs) -> anyhow::Result<()> {
     }
     let stats = robot.server.stats();
     eprintln!(
-        "sitescan robot: done after {:.1} s simulated, {} client(s) connected, {} frames dropped for slow clients",
+        "sitescan robot: done after {:.1} s simulated, {} client(s) connected, {} frames dropped for slow clients, {} twists applied, {} superseded by a newer one",
         robot.closed_loop.simulation().elapsed_s(),
         stats.clients,
-        stats.dropped
+        stats.dropped,
+        robot.teleop_count,
+        robot.superseded_twists
     );
     Ok(())
 }
