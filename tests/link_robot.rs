@@ -98,7 +98,16 @@ fn mcap_record_of_the_robot_reads_back_with_the_served_topics() {
             file.to_str().unwrap(),
         ],
     ));
-    std::thread::sleep(Duration::from_secs(8));
+    // Record a few seconds once it has subscribed to everything (node starts slowly when loaded).
+    let (subscribed, seen) = rec.wait_line(Duration::from_secs(60), |l| {
+        l.contains("subscribing to /sitescan/operator_ack")
+            .then_some(())
+    });
+    assert!(
+        subscribed.is_some(),
+        "mcap-record never subscribed: {seen:#?}"
+    );
+    std::thread::sleep(Duration::from_secs(5));
     rec.interrupt(Duration::from_secs(20));
     let out = sitescan()
         .args(["info", file.to_str().unwrap(), "--json"])

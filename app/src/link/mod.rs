@@ -9,6 +9,7 @@
 #![allow(dead_code)] // The client's API is for the workstation's panels too, not only `connect`.
 
 pub mod client;
+pub mod client_types;
 pub mod record;
 pub mod server;
 
