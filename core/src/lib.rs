@@ -23,6 +23,8 @@
 //! - [`slam2d`]: Hector-style 2D SLAM from a laser (seed 1, Eq. 1-5): multi-resolution log-odds
 //!   map, bilinear value and gradient, Gauss-Newton coarse to fine; occupancy grid and poses out.
 //! - [`sim`]: simulated construction sites, sensors, robots and their ground truth.
+//! - [`link`]: the live link's protocol (Foxglove WebSocket), the operator command and its
+//!   acknowledgement; a pure codec, the sockets are the app's.
 //! - [`closed_loop`]: the simulator closing the loop around a mission (headless runs, the
 //!   workstation's live site, the simulated robot behind the live link).
 
@@ -30,6 +32,7 @@ pub mod bev;
 pub mod closed_loop;
 pub mod detect;
 pub mod io;
+pub mod link;
 pub mod map;
 pub mod metrics;
 pub mod mission;
