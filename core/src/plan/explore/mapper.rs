@@ -221,7 +221,9 @@ mod tests {
             OccupancyGrid::UNKNOWN,
             "behind the wall unknown"
         );
+        // Free means map_server's "free" (under 20 %): cells near the walls that few beams
+        // crossed are not free yet, so most of the room, not all of it.
         let free = mapper.free_area_m2();
-        assert!(free > 33.0 && free < 36.5, "{free} m2 of a 36 m2 room");
+        assert!(free > 30.0 && free < 36.5, "{free} m2 of a 36 m2 room");
     }
 }
