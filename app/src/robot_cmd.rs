@@ -20,7 +20,7 @@ use rayon::prelude::*;
 use serde_json::json;
 use sitescan_core::closed_loop::{ClosedLoop, ClosedLoopConfig, LoopStep};
 use sitescan_core::detect::geometric::{GeometricDetector, GeometricParams};
-use sitescan_core::io::{CloudLayout, Message, MessageKind, RawCloud, encode};
+use sitescan_core::io::{Message, MessageKind, encode};
 use sitescan_core::link::operator::{
     OPERATOR_ACK_JSON_SCHEMA, OPERATOR_ACK_SCHEMA_NAME, OPERATOR_ACK_TOPIC, OPERATOR_TOPIC,
     parse_command,
@@ -33,12 +33,13 @@ use sitescan_core::link::topics::{
 };
 use sitescan_core::link::{OperatorAck, ServerChannel};
 use sitescan_core::mission::{Action, Event, OperatorCommand};
-use sitescan_core::sim::lidar::{ColumnBlock, LidarSweep};
+use sitescan_core::sim::lidar::ColumnBlock;
 use sitescan_core::sim::{ColumnRunner, SimEvent};
-use sitescan_core::types::{Path as RosPath, Pose3, PoseStamped, TransformStamped};
+use sitescan_core::types::{Path as RosPath, PoseStamped, TransformStamped};
 
 use crate::link::{LinkServer, ServerConfig, ServerEvent};
 use crate::sim_cmd;
+use crate::sim_topics::{raw_cloud, static_transforms};
 
 /// Column blocks of a sweep on the rayon pool.
 struct Parallel;
@@ -120,32 +121,6 @@ fn channels() -> Vec<ServerChannel> {
             OPERATOR_ACK_JSON_SCHEMA,
         ),
     ]
-}
-
-/// The Ouster-layout raw cloud (sensor frame, organized, no-return points zero), as `sitescan
-/// sim` writes it.
-fn raw_cloud(sweep: &LidarSweep) -> RawCloud {
-    let mut c = RawCloud::zeroed(
-        sweep.stamp,
-        "os_sensor",
-        sweep.channels as u32,
-        sweep.columns as u32,
-        CloudLayout::ouster(),
-    );
-    c.is_dense = false;
-    for i in 0..sweep.len() {
-        let p = sweep.xyz_m[i];
-        c.put(i, 0, &p[0].to_le_bytes());
-        c.put(i, 4, &p[1].to_le_bytes());
-        c.put(i, 8, &p[2].to_le_bytes());
-        c.put(i, 16, &sweep.intensity[i].to_le_bytes());
-        c.put(i, 20, &sweep.t_ns[i].to_le_bytes());
-        c.put(i, 24, &sweep.reflectivity[i].to_le_bytes());
-        c.put(i, 26, &sweep.ring[i].to_le_bytes());
-        c.put(i, 28, &sweep.ambient[i].to_le_bytes());
-        c.put(i, 32, &sweep.range_mm[i].to_le_bytes());
-    }
-    c
 }
 
 /// Wall-clock ns now: the log time of everything served, so a client can tell its latency.
@@ -434,23 +409,7 @@ pub fn run(args: &RobotArgs) -> anyhow::Result<()> {
     // Tests and scripts read the address from this line (port 0 picks a free one).
     println!("sitescan robot: listening on ws://{}", server.local_addr());
     let t0 = closed_loop.time();
-    let statics = closed_loop
-        .simulation()
-        .body_from_sensors()
-        .into_iter()
-        .map(|(frame, pose)| TransformStamped {
-            stamp: t0,
-            parent_frame: "base_link".into(),
-            child_frame: frame.into(),
-            parent_from_child: pose,
-        })
-        .chain(std::iter::once(TransformStamped {
-            stamp: t0,
-            parent_frame: "map".into(),
-            child_frame: "odom".into(),
-            parent_from_child: Pose3::identity(),
-        }))
-        .collect();
+    let statics = static_transforms(closed_loop.simulation());
     let mut robot = Robot {
         server,
         closed_loop,

@@ -65,7 +65,7 @@ fn pose_json(p: &Pose3) -> serde_json::Value {
 }
 
 /// The Ouster-layout raw cloud (sensor frame, organized, no-return points zero).
-fn raw_cloud(sweep: &LidarSweep) -> RawCloud {
+pub(crate) fn raw_cloud(sweep: &LidarSweep) -> RawCloud {
     let layout = CloudLayout::ouster();
     let mut c = RawCloud::zeroed(
         sweep.stamp,
@@ -117,6 +117,26 @@ fn registered_clouds(
     (reg, labels)
 }
 
+/// `/tf_static` of a simulated robot at its start: body to each sensor, and map to odom.
+pub(crate) fn static_transforms(sim: &Simulation<'_>) -> Vec<TransformStamped> {
+    let t0 = sim.time();
+    sim.body_from_sensors()
+        .into_iter()
+        .map(|(frame, pose)| TransformStamped {
+            stamp: t0,
+            parent_frame: "base_link".into(),
+            child_frame: frame.into(),
+            parent_from_child: pose,
+        })
+        .chain(std::iter::once(TransformStamped {
+            stamp: t0,
+            parent_frame: "map".into(),
+            child_frame: "odom".into(),
+            parent_from_child: Pose3::identity(),
+        }))
+        .collect()
+}
+
 impl SimTopics {
     /// Writes what holds for the whole run (the site's truth, `/tf_static`) and starts counting.
     pub fn begin<W: Write + Seek>(
@@ -131,22 +151,7 @@ impl SimTopics {
             t0,
             &json!({"kind": "site", "truth": &site.truth}).to_string(),
         )?;
-        let statics: Vec<TransformStamped> = sim
-            .body_from_sensors()
-            .into_iter()
-            .map(|(frame, pose)| TransformStamped {
-                stamp: t0,
-                parent_frame: "base_link".into(),
-                child_frame: frame.into(),
-                parent_from_child: pose,
-            })
-            .chain(std::iter::once(TransformStamped {
-                stamp: t0,
-                parent_frame: "map".into(),
-                child_frame: "odom".into(),
-                parent_from_child: Pose3::identity(),
-            }))
-            .collect();
+        let statics = static_transforms(sim);
         out.write("/tf_static", t0, &Message::Tf(statics))?;
         Ok(Self {
             clouds,
