@@ -86,27 +86,43 @@ fn mcap_record_of_the_robot_reads_back_with_the_served_topics() {
     let Some(modules) = node_peers_or_skip("mcap-record peer") else {
         return;
     };
-    let (_robot, port) = start_robot(&[]);
+    let (robot, port) = start_robot(&[]);
     let dir = scratch("link_mcap_record");
     let file = dir.join("robot.mcap");
-    let mut rec = Proc::spawn(node_example(
-        &modules,
-        &[
-            "mcap-record",
-            &format!("ws://127.0.0.1:{port}"),
-            "-o",
-            file.to_str().unwrap(),
-        ],
-    ));
-    // Record a few seconds once it has subscribed to everything (node starts slowly when loaded).
-    let (subscribed, seen) = rec.wait_line(Duration::from_secs(60), |l| {
-        l.contains("subscribing to /sitescan/operator_ack")
-            .then_some(())
-    });
-    assert!(
-        subscribed.is_some(),
-        "mcap-record never subscribed: {seen:#?}"
-    );
+    // mcap-record attaches its serverInfo and advertise handlers only after its "open" promise
+    // resolves; when the server's first frames come in the same read as the 101 (which happens
+    // on a loaded machine) the peer misses them and waits forever. So a recorder that has not
+    // subscribed within 20 s is restarted, at most three times; the server is the same one.
+    let mut attempts = Vec::new();
+    let mut rec = None;
+    for _ in 0..3 {
+        let _ = std::fs::remove_file(&file);
+        let candidate = Proc::spawn(node_example(
+            &modules,
+            &[
+                "mcap-record",
+                &format!("ws://127.0.0.1:{port}"),
+                "-o",
+                file.to_str().unwrap(),
+            ],
+        ));
+        let (subscribed, seen) = candidate.wait_line(Duration::from_secs(20), |l| {
+            l.contains("subscribing to /sitescan/operator_ack")
+                .then_some(())
+        });
+        if subscribed.is_some() {
+            rec = Some(candidate);
+            break;
+        }
+        attempts.push(seen);
+    }
+    let Some(mut rec) = rec else {
+        panic!(
+            "mcap-record never subscribed: {attempts:#?}\nthe robot said: {:#?}",
+            robot.drain()
+        );
+    };
+    // Record a few seconds once it has subscribed to everything.
     std::thread::sleep(Duration::from_secs(5));
     rec.interrupt(Duration::from_secs(20));
     let out = sitescan()
