@@ -2,7 +2,7 @@
 //! whose sizes disagree. Never a panic; a clear error that names the file, the place and the
 //! byte offset; and every message before the damage is still delivered.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -1,6 +1,6 @@
 //! `sitescan eval detect` and `sitescan sim dataset` as a user runs them, on two small sites.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

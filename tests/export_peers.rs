@@ -1,7 +1,7 @@
 //! Exported scaffold clouds open in the tools inspectors use: laspy reads sitescan's LAS and
 //! plyfile its PLY (binary and ASCII), every coordinate within the LAS scale.
 
-mod common;
+use crate::common;
 
 use serde_json::Value;
 use sitescan_core::io::{LasOptions, PlyFormat, write_las, write_ply};

@@ -3,14 +3,13 @@
 //! (PyPI `foxglove-sdk`), each serving a real recording from ../shared/data. What arrives must be
 //! what opening the file gives.
 
-mod link_support;
 
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use link_support::*;
+use crate::link_support::*;
 use sitescan_core::io::Recording;
 
 const HUSKY: &str = "husky-imu-odom/test1_ros2.mcap";

@@ -3,12 +3,11 @@
 //! `@foxglove/ws-protocol-examples`), operator commands and their acknowledgements, malformed
 //! frames, and the workstation client riding out a robot restart.
 
-mod link_support;
 
 use std::net::TcpStream;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use link_support::*;
+use crate::link_support::*;
 use sitescan_core::io::Recording;
 use sitescan_core::link::frame::encode_client_message_data;
 use sitescan_core::link::{

@@ -1,7 +1,7 @@
 //! Recordings written by other writers (PyPI mcap + mcap-ros2-support / mcap-ros1-support,
 //! rosbags) decode to exactly what those writers were given (tests/peers/manifest.json).
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 

@@ -1,7 +1,7 @@
 //! The real recordings in ../shared/data: true counts, and the same data in different
 //! containers and encodings decodes to the same values.
 
-mod common;
+use crate::common;
 
 use sitescan_core::io::{Envelope, Message, Recording, RecordingInfo, Role};
 use sitescan_core::types::Time;

@@ -1,7 +1,7 @@
 //! `sitescan sim` writes a recording laid out like a real robot's, byte-identical for the same
 //! seed whatever the thread count, that sitescan and the Python peers read back.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

@@ -3,7 +3,7 @@
 //! (no reference: both containers must give the same run), and damaged CARMEN logs, which must
 //! give an error naming the line, never a panic.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::{Command, Output};

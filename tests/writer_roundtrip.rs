@@ -1,7 +1,7 @@
 //! sitescan's own MCAP output: what it writes reads back identically, and the real peers
 //! (PyPI mcap + mcap-ros2-support) decode it with the embedded schemas.
 
-mod common;
+use crate::common;
 
 use nalgebra::{Translation3, UnitQuaternion, Vector3};
 use sitescan_core::io::{McapWriter, Message, Recording, encode};

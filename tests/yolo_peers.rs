@@ -5,7 +5,7 @@
 //! whichever is larger), and the boxes after NMS equal those of the peer's ultralytics-style
 //! NumPy post-processing.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;

@@ -10,9 +10,8 @@ use std::process::{Child, ChildStderr, ChildStdout, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
 use std::time::Duration;
 
-pub fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
+
+pub use crate::common::repo_root;
 
 /// The binary under test (`SITESCAN_BIN` overrides it, for a target folder shared by builds of
 /// several trees).
