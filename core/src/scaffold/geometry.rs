@@ -105,6 +105,11 @@ fn point_segment_m(p: (f64, f64), s0: (f64, f64), s1: (f64, f64)) -> f64 {
 /// own). `other` contributes its extent along the axis from its corners; across, when its axis
 /// agrees with `yaw_rad` within `aligned_rad`, only its centre line +- half its depth (so a
 /// slightly turned observation of a long run does not fatten the run), else its corners too.
+///
+/// A `base` turned to another `yaw_rad` (a blob taking the axis of a run seen in it) keeps its
+/// length and depth about its centre: covering its own turned corners instead would grow it by
+/// up to sqrt 2 at every turn, without bound over many observations of a blob whose runs are
+/// seen at changing angles.
 pub fn grown(base: &Footprint, other: &Footprint, yaw_rad: f64, aligned_rad: f64) -> Footprint {
     let frame = Footprint { yaw_rad, ..*base };
     let extent = |points: &[(f64, f64)]| {
@@ -121,12 +126,8 @@ pub fn grown(base: &Footprint, other: &Footprint, yaw_rad: f64, aligned_rad: f64
             },
         )
     };
-    let (bu0, bu1, bv0, bv1) = if axis_difference_rad(base.yaw_rad, yaw_rad) <= 1e-12 {
-        let (hl, hd) = (0.5 * base.length_m.abs(), 0.5 * base.depth_m.abs());
-        (-hl, hl, -hd, hd)
-    } else {
-        extent(&base.corners())
-    };
+    let (hl, hd) = (0.5 * base.length_m.abs(), 0.5 * base.depth_m.abs());
+    let (bu0, bu1, bv0, bv1) = (-hl, hl, -hd, hd);
     let (ou0, ou1, mut ov0, mut ov1) = extent(&other.corners());
     let o = canonical(other);
     if axis_difference_rad(o.yaw_rad, yaw_rad) <= aligned_rad {
@@ -197,5 +198,25 @@ mod tests {
             "only the 5 cm offset widens it"
         );
         assert_eq!(g.yaw_rad, 0.0);
+    }
+
+    #[test]
+    fn a_blob_turned_to_a_run_keeps_its_size_and_does_not_grow_over_many_turns() {
+        // A 6 x 5 m blob, observed again and again as a 4 x 1 m run inside it at angles
+        // alternating 0 and 45 deg: each turn takes the run's axis.
+        let mut f = rect(0.0, 0.0, 6.0, 5.0, 0.0);
+        for k in 0..60 {
+            let yaw = if k % 2 == 0 {
+                std::f64::consts::FRAC_PI_4
+            } else {
+                0.0
+            };
+            f = canonical(&grown(&f, &rect(0.0, 0.0, 4.0, 1.0, yaw), yaw, 0.2));
+            assert!(
+                f.length_m <= 6.0 + 1e-9 && f.depth_m <= 5.0 + 1e-9,
+                "turn {k}: {f:?}"
+            );
+        }
+        assert!((f.center_x_m.abs() + f.center_y_m.abs()) < 1e-9);
     }
 }
