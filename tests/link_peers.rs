@@ -3,7 +3,6 @@
 //! (PyPI `foxglove-sdk`), each serving a real recording from ../shared/data. What arrives must be
 //! what opening the file gives.
 
-
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;
@@ -130,4 +129,69 @@ fn client_shows_the_topics_and_counts_of_a_recording_served_by_mcap_play() {
         );
     }
     assert_eq!(report["malformed"], 0, "{report:#}");
+}
+
+/// Starts `sitescan serve FILE` on a free loopback port (extra args appended).
+fn start_serve(file: &Path, extra: &[&str]) -> (Proc, u16) {
+    let mut cmd = sitescan();
+    cmd.arg("serve")
+        .arg(file)
+        .args(["--listen", "127.0.0.1:0"])
+        .args(extra);
+    let server = Proc::spawn(cmd);
+    let (port, seen) = server.wait_line(Duration::from_secs(30), |l| {
+        l.strip_prefix("sitescan serve: listening on ws://127.0.0.1:")
+            .and_then(|p| p.trim().parse::<u16>().ok())
+    });
+    let port = port.unwrap_or_else(|| panic!("sitescan serve did not start: {seen:#?}"));
+    (server, port)
+}
+
+#[test]
+fn serve_gives_a_client_every_message_of_a_real_recording_and_answers_teleop() {
+    // ROS 2 CDR (MCAP) and ROS 1 (a bag): each channel goes out in its recorded encoding.
+    for (rel, encoding) in [
+        (HUSKY, "cdr"),
+        ("laser-bag/demo_2022_frameid_fixed.bag", "ros1"),
+    ] {
+        let file = shared(rel);
+        let (_server, port) = start_serve(&file, &["--rate", "20"]);
+        let report = connect_json(
+            &format!("ws://127.0.0.1:{port}"),
+            &["--all", "--duration", "60", "--once", "--teleop-probe", "3"],
+        );
+        let mut got = topic_counts(&report);
+        let answers = got.remove("/sitescan/mission/robot_command").unwrap_or(0);
+        assert_eq!(got, file_counts(&file), "{rel}: {report:#}");
+        assert_eq!(report["malformed"], 0, "{rel}: {report:#}");
+        assert_eq!(report["late"].as_u64(), Some(0), "{rel}: {report:#}");
+        // The twists came back as the velocity command they would have become.
+        let answered = report["teleop_round_trip_ms"]["n"].as_u64().unwrap_or(0);
+        assert!(answered >= 1, "{rel}: no twist answered: {report:#}");
+        assert_eq!(answers, answered, "{rel}: {report:#}");
+        let memory = &report["memory"];
+        assert!(memory["samples"].as_u64().unwrap_or(0) >= 1, "{report:#}");
+        // Each message decoded from the encoding the server declared for its channel.
+        let topics = report["topics"].as_array().expect("topics");
+        assert!(
+            topics.iter().all(|t| t["decode_errors"] == 0),
+            "{rel} ({encoding}): {report:#}"
+        );
+    }
+}
+
+#[test]
+fn serve_refuses_a_file_that_is_not_a_recording_with_its_name() {
+    let dir = scratch("serve_bad_file");
+    let file = dir.join("notes.mcap");
+    std::fs::write(&file, b"these are not the bytes of a recording").expect("write");
+    let out = sitescan()
+        .arg("serve")
+        .arg(&file)
+        .args(["--listen", "127.0.0.1:0"])
+        .output()
+        .expect("run sitescan serve");
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("notes.mcap"), "{err}");
 }

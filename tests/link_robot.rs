@@ -3,7 +3,6 @@
 //! `@foxglove/ws-protocol-examples`), operator commands and their acknowledgements, malformed
 //! frames, and the workstation client riding out a robot restart.
 
-
 use std::net::TcpStream;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -157,6 +156,68 @@ fn mcap_record_of_the_robot_reads_back_with_the_served_topics() {
     // Every ROS message the robot served decodes.
     let recording = Recording::open(&file).expect("open");
     assert_eq!(recording.messages().filter(|m| m.is_err()).count(), 0);
+}
+
+#[test]
+fn perf_test_client_receives_every_topic_at_the_served_rates() {
+    let Some(modules) = node_peers_or_skip("perf-test-client peer") else {
+        return;
+    };
+    let (robot, port) = start_robot(&[]);
+    let mut client = Proc::spawn(node_example(
+        &modules,
+        &["perf-test-client", &format!("ws://127.0.0.1:{port}")],
+    ));
+    let (connected, seen) = robot.wait_line(Duration::from_secs(60), |l| {
+        l.contains("connected from").then_some(())
+    });
+    assert!(
+        connected.is_some(),
+        "perf-test-client never connected: {seen:#?}"
+    );
+    let listened = Instant::now();
+    std::thread::sleep(Duration::from_secs(8));
+    // On SIGINT it prints one table row per subscribed topic: | topic | msgs | kB |.
+    client.interrupt(Duration::from_secs(20));
+    let listened_s = listened.elapsed().as_secs_f64();
+    let lines = client.drain();
+    let mut counts = std::collections::BTreeMap::new();
+    for line in &lines {
+        let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+        if let [_, topic, msgs, _kb, _] = cells.as_slice()
+            && topic.starts_with('/')
+            && let Ok(n) = msgs.parse::<u64>()
+        {
+            counts.insert(topic.to_string(), n);
+        }
+    }
+    for topic in [
+        "/os_cloud_node/points",
+        "/lio_sam/mapping/cloud_registered_raw",
+        "/lio_sam/mapping/odometry",
+        "/imu/data",
+        "/tf",
+        "/sitescan/mission/state",
+    ] {
+        assert!(
+            counts.get(topic).is_some_and(|&n| n > 0),
+            "{topic} not received: {lines:#?}"
+        );
+    }
+    // The robot's clock runs at real time at most, so over the listening time the counts can
+    // not exceed the served rates (IMU 200 Hz, odometry 10 Hz; a margin for the connection's
+    // start), and the IMU arrives at some rate even on a loaded machine.
+    let imu = counts["/imu/data"] as f64;
+    let odom = counts["/lio_sam/mapping/odometry"] as f64;
+    assert!(
+        imu <= 200.0 * (listened_s + 3.0),
+        "{imu} IMU messages in {listened_s:.1} s"
+    );
+    assert!(
+        odom <= 10.0 * (listened_s + 3.0),
+        "{odom} odometry messages in {listened_s:.1} s"
+    );
+    assert!(imu >= 50.0, "{imu} IMU messages in {listened_s:.1} s");
 }
 
 #[test]

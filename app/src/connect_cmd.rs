@@ -87,12 +87,50 @@ struct Report {
     dropped: u64,
     malformed: u64,
     latency_ms: Percentiles,
+    /// Messages that arrived more than [`LATE_MS`] after the server sent them.
+    late: usize,
+    /// This process's resident memory, sampled once a second.
+    memory: MemoryReport,
     acks: Vec<AckReport>,
     pending: Vec<String>,
     retries: u64,
     teleop_round_trip_ms: Percentiles,
     statuses: Vec<String>,
     recorded: Option<String>,
+}
+
+/// A message later than this behind its sending is counted as late (the bound).
+const LATE_MS: f64 = 300.0;
+
+/// Resident memory of this process over the run, in MiB: the first sample after connecting,
+/// the sample a tenth into the run (after warm-up), the last, and the largest.
+#[derive(Debug, Serialize, Default)]
+struct MemoryReport {
+    samples: usize,
+    first_mib: Option<f64>,
+    after_warmup_mib: Option<f64>,
+    last_mib: Option<f64>,
+    max_mib: Option<f64>,
+}
+
+impl MemoryReport {
+    fn from_samples(samples: &[f64]) -> MemoryReport {
+        MemoryReport {
+            samples: samples.len(),
+            first_mib: samples.first().copied(),
+            after_warmup_mib: samples.get(samples.len() / 10).copied(),
+            last_mib: samples.last().copied(),
+            max_mib: samples.iter().copied().reduce(f64::max),
+        }
+    }
+}
+
+/// `VmRSS` of `/proc/self/status` in MiB (None where there is no procfs).
+fn resident_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
 }
 
 pub fn run(args: &ConnectArgs) -> anyhow::Result<bool> {
@@ -123,7 +161,13 @@ pub fn run(args: &ConnectArgs) -> anyhow::Result<bool> {
     let mut round_trips = Vec::new();
     let mut next_probe = Instant::now();
     let mut connected = false;
+    let mut memory = Vec::new();
+    let mut next_memory = Instant::now();
     while Instant::now() < end {
+        if connected && Instant::now() >= next_memory {
+            next_memory += Duration::from_secs(1);
+            memory.extend(resident_mib());
+        }
         if connected && probes.len() < args.teleop_probe && Instant::now() >= next_probe {
             // Distinct speeds, so that each answer is matched to its twist.
             let forward = 0.2 + probes.len() as f64 * 1e-4;
@@ -199,6 +243,7 @@ pub fn run(args: &ConnectArgs) -> anyhow::Result<bool> {
             decode_errors: t.decode_errors,
         })
         .collect();
+    let late = latencies.iter().filter(|&&l| l > LATE_MS).count();
     let report = Report {
         url: args.url.clone(),
         server_name: stats.server_name.clone(),
@@ -212,6 +257,8 @@ pub fn run(args: &ConnectArgs) -> anyhow::Result<bool> {
         dropped: stats.dropped,
         malformed: stats.malformed,
         latency_ms: percentiles(latencies),
+        late,
+        memory: MemoryReport::from_samples(&memory),
         acks,
         pending: stats.pending.clone(),
         retries: stats.retries,
@@ -261,7 +308,18 @@ fn print_report(r: &Report, args: &ConnectArgs) {
         (Some(a), Some(b)) => format!("p50 {a:.1} ms, p99 {b:.1} ms (n = {})", p.n),
         _ => "-".into(),
     };
-    println!("  latency: {}", fmt(&r.latency_ms));
+    println!(
+        "  latency: {}; {} later than {LATE_MS} ms",
+        fmt(&r.latency_ms),
+        r.late
+    );
+    if let (Some(first), Some(last), Some(max)) =
+        (r.memory.first_mib, r.memory.last_mib, r.memory.max_mib)
+    {
+        println!(
+            "  memory: {first:.0} MiB at the start, {last:.0} MiB at the end, {max:.0} MiB at most"
+        );
+    }
     println!("  dropped: {}, malformed: {}", r.dropped, r.malformed);
     for a in &r.acks {
         println!(

@@ -1,8 +1,10 @@
 //! The workstation half of the `sitescan` package, as a library so that the end-to-end UI
 //! tests (`tests/ui_*.rs`) can drive the real app headless.
 //!
-//! Owns nothing itself: [`renderer`] (wgpu points, lines, boxes; no panels, no mission types)
-//! and [`ui`] (the eframe app, its panels and the live source).
+//! Owns nothing itself: [`renderer`] (wgpu points, lines, boxes; no panels, no mission types),
+//! [`ui`] (the eframe app, its panels and the live sources) and [`link`] (the live link's
+//! server and client, used by the window and by `sitescan robot` / `sitescan connect`).
 
+pub mod link;
 pub mod renderer;
 pub mod ui;

@@ -10,13 +10,16 @@ mod connect_cmd;
 mod dataset_cmd;
 mod eval_cmd;
 mod explore_cmd;
-mod link;
 mod map_png;
 mod robot_cmd;
 mod run_cmd;
+mod serve_cmd;
 mod sim_cmd;
 mod sim_topics;
 mod slam2d_cmd;
+
+// The live link lives in the library (the window uses it too); `crate::link` for the commands.
+use sitescan_workstation::link;
 
 use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
 use sitescan_core::io::{Recording, RecordingInfo, RoleOverride};
@@ -35,10 +38,14 @@ struct Cli {
     /// Seconds the window runs before the screenshot.
     #[arg(long, default_value_t = 8.0, requires = "screenshot")]
     after_secs: f64,
-    /// What the workstation opens: `demo` (the built-in simulated site, live; the default) or
-    /// `site:SEED` (a generated site, live).
+    /// What the workstation opens: `demo` (the built-in simulated site, live; the default),
+    /// `site:SEED` (a generated site, live) or `ws://HOST:PORT` (a robot over the live link:
+    /// `sitescan robot`, or any Foxglove WebSocket server such as foxglove_bridge).
     #[arg(value_name = "SOURCE")]
     source: Option<String>,
+    /// With a `ws://` source: the token the robot asks for.
+    #[arg(long)]
+    token: Option<String>,
 }
 
 /// Whether a window can be opened (Linux: an X11 or Wayland display is named).
@@ -52,17 +59,22 @@ fn has_display() -> bool {
 /// The workstation's source from the command line.
 fn parse_source(
     source: Option<&str>,
-) -> anyhow::Result<sitescan_workstation::ui::live::SiteChoice> {
-    use sitescan_workstation::ui::live::SiteChoice;
+    token: Option<String>,
+) -> anyhow::Result<sitescan_workstation::ui::live::SourceChoice> {
+    use sitescan_workstation::ui::live::{SiteChoice, SourceChoice};
     match source {
-        None | Some("demo") => Ok(SiteChoice::Demo),
+        None | Some("demo") => Ok(SourceChoice::Site(SiteChoice::Demo)),
+        Some(url) if url.starts_with("ws://") => Ok(SourceChoice::Link {
+            url: url.to_string(),
+            token,
+        }),
         Some(s) => match s.strip_prefix("site:") {
             Some(seed) => seed
                 .parse()
-                .map(SiteChoice::Seed)
+                .map(|seed| SourceChoice::Site(SiteChoice::Seed(seed)))
                 .map_err(|e| anyhow::anyhow!("source {s:?}: the seed is not a number ({e})")),
             None => anyhow::bail!(
-                "source {s:?}: the workstation opens `demo` or `site:SEED` (recordings are not opened in the window yet; `sitescan info {s}` describes one)"
+                "source {s:?}: the workstation opens `demo`, `site:SEED` or `ws://HOST:PORT` (recordings are not opened in the window yet; `sitescan info {s}` describes one)"
             ),
         },
     }
@@ -239,6 +251,27 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         teleop_probe: usize,
     },
+    /// Serve a recording (MCAP or ROS 1 bag) over the live link at its recorded pace, every
+    /// channel as recorded, stamped with the time of sending; twists on /cmd_vel are answered
+    /// on the robot-command topic.
+    Serve {
+        file: PathBuf,
+        /// Address to listen on; beyond loopback a --token is required. Port 0 picks a free one.
+        #[arg(long, default_value = "127.0.0.1:8765")]
+        listen: std::net::SocketAddr,
+        /// Clients must send it (`Authorization: Bearer T` or `?token=T`).
+        #[arg(long)]
+        token: Option<String>,
+        /// Start again from the beginning at the end of the file.
+        #[arg(long = "loop")]
+        repeat: bool,
+        /// Recorded seconds per second.
+        #[arg(long, default_value_t = 1.0)]
+        rate: f64,
+        /// Stop after this many seconds (default: at the end of the file).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
     /// Render a recording's registered map to a PNG: top and oblique views, coloured by height.
     MapPng {
         file: PathBuf,
@@ -306,9 +339,9 @@ fn main() -> ExitCode {
                 "no display to open the workstation on (DISPLAY and WAYLAND_DISPLAY are unset): use a command above, or run it under Xvfb (tests/screenshot_xvfb.sh)"
             ))
         }
-        None => parse_source(cli.source.as_deref()).and_then(|site| {
+        None => parse_source(cli.source.as_deref(), cli.token).and_then(|source| {
             sitescan_workstation::ui::run(sitescan_workstation::ui::RunOptions {
-                site,
+                source,
                 screenshot: cli.screenshot.map(|p| (p, cli.after_secs)),
             })
         }),
@@ -411,6 +444,21 @@ fn main() -> ExitCode {
             } else {
                 Err(anyhow::anyhow!("never connected to {url}"))
             }
+        }),
+        Some(Command::Serve {
+            file,
+            listen,
+            token,
+            repeat,
+            rate,
+            duration,
+        }) => serve_cmd::run(&serve_cmd::ServeArgs {
+            path: file,
+            listen,
+            token,
+            repeat,
+            rate,
+            duration_s: duration,
         }),
         Some(Command::MapPng { file, out, size }) => {
             map_png::run(&file, &out, size).map(|n| println!("{}: {n} map voxels", out.display()))

@@ -247,7 +247,7 @@ impl Robot<'_> {
                 }),
                 Event::StateChanged { from, to, reason } => self.publish_json(
                     ch::STATE,
-                    &json!({"state": to, "from": from, "reason": reason, "time_s": self.closed_loop.time().as_secs_f64()}),
+                    &json!({"state": to, "from": from, "reason": reason, "time_s": self.closed_loop.time().as_secs_f64(), "elapsed_s": self.closed_loop.simulation().elapsed_s()}),
                 ),
                 Event::PlanUpdated {
                     tour,
@@ -346,7 +346,7 @@ impl Robot<'_> {
             self.publish(ch::TF_STATIC, &Message::Tf(self.statics.clone()));
             self.publish_json(
                 ch::STATE,
-                &json!({"state": self.closed_loop.mission().state(), "time_s": self.closed_loop.time().as_secs_f64()}),
+                &json!({"state": self.closed_loop.mission().state(), "time_s": self.closed_loop.time().as_secs_f64(), "elapsed_s": t, "roi": self.closed_loop.mission().config().roi}),
             );
             self.publish_scaffolds();
             self.publish_json(ch::SCAN_POINTS, &json!({"scan_points": self.tour}));

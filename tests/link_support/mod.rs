@@ -10,7 +10,6 @@ use std::process::{Child, ChildStderr, ChildStdout, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
 use std::time::Duration;
 
-
 pub use crate::common::repo_root;
 
 /// The binary under test (`SITESCAN_BIN` overrides it, for a target folder shared by builds of

@@ -59,6 +59,8 @@ use super::server::websocket_config;
 enum Outgoing {
     Operator(OperatorCommand),
     Twist(Twist),
+    /// Start recording into this MCAP (finishing any recording before), or stop.
+    Record(Option<std::path::PathBuf>),
 }
 
 /// A connection to a robot or any Foxglove WebSocket server (see the module doc).
@@ -116,6 +118,13 @@ impl LinkClient {
     /// and the robot stops by itself 0.5 s after the last one).
     pub fn send_twist(&self, twist: Twist) {
         let _ = self.out.send(Outgoing::Twist(twist));
+    }
+
+    /// Records what arrives from now on into `path` (a recording already going is finished
+    /// first); `None` finishes the recording. Whether it worked shows in
+    /// [`LinkStats::recording`] and [`LinkStats::last_error`].
+    pub fn record(&self, path: Option<std::path::PathBuf>) {
+        let _ = self.out.send(Outgoing::Record(path));
     }
 
     pub fn stats(&self) -> LinkStats {
@@ -199,12 +208,40 @@ impl Worker {
         }
     }
 
+    /// Finishes the recording going (if any), then starts one into `path` (if given) with the
+    /// channels subscribed now.
+    fn set_recording(&mut self, path: Option<std::path::PathBuf>, session: &Session) {
+        if let Some(r) = self.recorder.take() {
+            let finished = r.finish();
+            self.update(|s| {
+                s.recording = None;
+                if let Err(e) = finished {
+                    s.last_error = Some(format!("recording: {e:#}"));
+                }
+            });
+        }
+        let Some(path) = path else { return };
+        let mut recorder = match LiveRecorder::create(&path) {
+            Ok(r) => r,
+            Err(e) => {
+                self.update(|s| s.last_error = Some(format!("recording: {e:#}")));
+                return;
+            }
+        };
+        let mut subs: Vec<&SubInfo> = session.subs.values().collect();
+        subs.sort_by_key(|s| s.channel.id);
+        for sub in subs {
+            if let Err(e) = recorder.add_channel(&sub.channel) {
+                self.update(|s| s.last_error = Some(format!("recording: {e:#}")));
+            }
+        }
+        self.recorder = Some(recorder);
+        self.update(|s| s.recording = Some(path.display().to_string()));
+    }
+
     fn run(&mut self) {
         if let Some(path) = self.options.record.clone() {
-            match LiveRecorder::create(&path) {
-                Ok(r) => self.recorder = Some(r),
-                Err(e) => self.update(|s| s.last_error = Some(format!("recording: {e:#}"))),
-            }
+            self.set_recording(Some(path), &Session::default());
         }
         let mut backoff = self.options.backoff_min;
         while !self.stop.load(Ordering::Relaxed) {
@@ -239,11 +276,7 @@ impl Worker {
             }
             backoff = (backoff * 2).min(self.options.backoff_max);
         }
-        if let Some(r) = self.recorder.take()
-            && let Err(e) = r.finish()
-        {
-            self.update(|s| s.last_error = Some(format!("recording: {e:#}")));
-        }
+        self.set_recording(None, &Session::default());
     }
 
     fn open(&self) -> Result<(WebSocket<TcpStream>, String), String> {
@@ -380,6 +413,7 @@ impl Worker {
                         Self::send(ws, Message::binary(frame))?;
                     }
                 }
+                Ok(Outgoing::Record(path)) => self.set_recording(path, session),
                 Err(TryRecvError::Empty | TryRecvError::Disconnected) => break,
             }
         }

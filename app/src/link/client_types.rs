@@ -150,6 +150,8 @@ pub struct LinkStats {
     pub pending: Vec<String>,
     pub acked: u64,
     pub retries: u64,
+    /// The MCAP being recorded, if any.
+    pub recording: Option<String>,
     /// Seconds since the client started, for the per-topic times.
     pub elapsed_s: f64,
 }

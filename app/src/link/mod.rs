@@ -14,4 +14,5 @@ pub mod record;
 pub mod server;
 
 pub use client::{ClientOptions, LinkClient, LinkEvent, Payload, SubscribeTo};
+pub use client_types::{LinkMessage, LinkState, LinkStats};
 pub use server::{LinkServer, ServerConfig, ServerEvent};

@@ -22,6 +22,7 @@ use sitescan_core::sim::lidar::ColumnBlock;
 use sitescan_core::sim::{ColumnRunner, Site};
 use sitescan_core::types::{Pose2, RobotCommand};
 
+use super::link_feed::{self, LinkFeed, LinkStatus};
 use crate::renderer::GpuPoint;
 use sitescan_core::closed_loop::{ClosedLoop, ClosedLoopConfig, LoopStep};
 
@@ -59,6 +60,34 @@ impl SiteChoice {
         match self {
             SiteChoice::Demo => "simulated demo site (live)".into(),
             SiteChoice::Seed(s) => format!("simulated site {s} (live)"),
+        }
+    }
+}
+
+/// What the window opens: a simulated site, or a robot over the link.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum SourceChoice {
+    Site(SiteChoice),
+    /// `ws://HOST:PORT` and the token the robot asks for, if any.
+    Link {
+        url: String,
+        token: Option<String>,
+    },
+}
+
+impl SourceChoice {
+    pub fn label(&self) -> String {
+        match self {
+            SourceChoice::Site(site) => site.label(),
+            SourceChoice::Link { url, .. } => format!("robot at {url} (live link)"),
+        }
+    }
+
+    /// Starts the source; `wake` is called after each update (request a repaint).
+    pub fn start(&self, wake: impl Fn() + Send + 'static) -> LiveSource {
+        match self {
+            SourceChoice::Site(site) => LiveSource::spawn(*site, wake),
+            SourceChoice::Link { url, token } => LiveSource::connect(url, token.clone(), wake),
         }
     }
 }
@@ -111,6 +140,8 @@ pub struct Update {
     /// Wall time of the step, milliseconds.
     pub step_ms: f64,
     pub done: bool,
+    /// The link's state and counters (a robot over the link; None for the simulated source).
+    pub link: Option<LinkStatus>,
 }
 
 /// The closed loop and what of it was published already.
@@ -269,6 +300,7 @@ impl<'a> Driver<'a> {
             speed_mps: twist.linear_mps.xy().norm(),
             step_ms,
             done: self.closed_loop.is_done(),
+            link: None,
         }
     }
 }
@@ -298,6 +330,8 @@ pub enum Control {
     Command(OperatorCommand),
     /// Simulated seconds per wall second (0: hold the simulation).
     Speed(f64),
+    /// Record the session into this MCAP from now on, or finish the recording (a link only).
+    Record(Option<std::path::PathBuf>),
 }
 
 /// The UI's handle on a live source. `poll` and `send` never block.
@@ -339,6 +373,35 @@ impl LiveSource {
         LiveSource::Thread {
             control: control_tx,
             updates: update_rx,
+        }
+    }
+
+    /// A robot over the link (`ws://HOST:PORT`): the link client and the feed on a worker
+    /// thread; connects in the background and reconnects by itself.
+    pub fn connect(
+        url: &str,
+        token: Option<String>,
+        wake: impl Fn() + Send + 'static,
+    ) -> LiveSource {
+        let (control_tx, control_rx) = mpsc::channel::<Control>();
+        let (update_tx, update_rx) = mpsc::channel::<Update>();
+        let feed = LinkFeed::connect(url, token);
+        let spawned = std::thread::Builder::new()
+            .name("sitescan link feed".into())
+            .spawn(move || link_feed::worker(feed, &control_rx, &update_tx, &wake));
+        if let Err(e) = spawned {
+            log::error!("starting the link feed thread: {e}");
+        }
+        LiveSource::Thread {
+            control: control_tx,
+            updates: update_rx,
+        }
+    }
+
+    /// Records the session from now on into `path`, or finishes it (`None`).
+    pub fn record(&mut self, path: Option<std::path::PathBuf>) {
+        if let LiveSource::Thread { control, .. } = self {
+            let _ = control.send(Control::Record(path));
         }
     }
 
@@ -409,6 +472,8 @@ fn worker(
                     commanded = true;
                 }
                 Ok(Control::Speed(s)) => speed = s.clamp(0.0, 50.0),
+                // The simulated source has nothing to record from (`sitescan run --out` does).
+                Ok(Control::Record(_)) => {}
                 Err(mpsc::TryRecvError::Empty) => break,
                 Err(mpsc::TryRecvError::Disconnected) => return,
             }

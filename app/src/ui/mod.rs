@@ -10,6 +10,8 @@
 //! F follow the robot, Ctrl+Shift+L reset the layout.
 
 pub mod layout;
+mod link_dialogs;
+pub mod link_feed;
 pub mod live;
 pub mod panels;
 pub mod view;
@@ -23,7 +25,8 @@ use sitescan_core::mission::{Action, MissionState, OperatorCommand};
 
 use crate::renderer::{GpuScene, UploadCounter};
 use layout::{Behavior, Pane, Panels, default_tree, has_every_pane};
-use live::{LiveSource, SiteChoice, operator_command, state_name};
+use link_dialogs::{ConnectDialog, link_status_ui};
+use live::{LiveSource, SourceChoice, operator_command, state_name};
 use panels::Shared;
 use panels::plan::emergency_stop_button;
 use view::MissionView;
@@ -84,6 +87,12 @@ pub struct WorkstationApp {
     frame_ms: f32,
     /// Whether settings are read from and written to storage (not for screenshots and tests).
     persist: bool,
+    /// The File > Connect to robot dialog, while open.
+    connect_dialog: Option<ConnectDialog>,
+    /// The File > Record dialog (the MCAP path), while open.
+    record_dialog: Option<String>,
+    /// Whether the source is a link (recording is offered then).
+    is_link: bool,
 }
 
 impl WorkstationApp {
@@ -154,6 +163,9 @@ impl WorkstationApp {
             started: Instant::now(),
             frame_ms: 0.0,
             persist,
+            connect_dialog: None,
+            record_dialog: None,
+            is_link: false,
         };
         app.source.set_speed(app.sim_speed);
         app.apply_theme(ctx);
@@ -235,6 +247,37 @@ impl WorkstationApp {
         egui::MenuBar::new().ui(ui, |ui| {
             ui.menu_button("File", |ui| {
                 ui.label(format!("source: {}", self.source_label));
+                if ui.button("Connect to robot…").clicked() {
+                    self.connect_dialog = Some(ConnectDialog {
+                        url: "ws://127.0.0.1:8765".into(),
+                        token: String::new(),
+                    });
+                }
+                let recording = self
+                    .view
+                    .link
+                    .as_ref()
+                    .and_then(|l| l.stats.recording.clone());
+                match recording {
+                    Some(path) => {
+                        if ui.button(format!("Stop recording {path}")).clicked() {
+                            self.record(None);
+                        }
+                    }
+                    None => {
+                        if ui
+                            .add_enabled(self.is_link, egui::Button::new("Record to MCAP…"))
+                            .on_disabled_hover_text("recording is for a live link; `sitescan run --out` records a simulated mission")
+                            .clicked()
+                        {
+                            let stamp = std::time::SystemTime::now()
+                                .duration_since(std::time::UNIX_EPOCH)
+                                .map_or(0, |d| d.as_secs());
+                            self.record_dialog = Some(format!("sitescan-live-{stamp}.mcap"));
+                        }
+                    }
+                }
+                ui.separator();
                 if ui.button("Quit").clicked() {
                     ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
                 }
@@ -296,6 +339,10 @@ impl WorkstationApp {
         ui.horizontal(|ui| {
             ui.label(format!("source: {}", self.source_label));
             ui.separator();
+            if let Some(link) = &self.view.link {
+                link_status_ui(ui, link);
+                ui.separator();
+            }
             ui.label(format!("robot: {}", state_name(&self.view.state)));
             ui.separator();
             let t = self.view.time_s;
@@ -412,6 +459,7 @@ impl WorkstationApp {
             self.tree.ui(&mut behavior, ui);
         });
 
+        self.dialogs_ui(&ctx);
         for action in std::mem::take(&mut self.shared.outbox) {
             self.send(action);
         }
@@ -427,7 +475,7 @@ impl WorkstationApp {
 
 /// How the window is opened.
 pub struct RunOptions {
-    pub site: SiteChoice,
+    pub source: SourceChoice,
     pub screenshot: Option<(PathBuf, f64)>,
 }
 
@@ -445,14 +493,15 @@ pub fn run(options: RunOptions) -> anyhow::Result<()> {
         ..Default::default()
     };
     let result = screenshot_result.clone();
-    let site = options.site;
+    let choice = options.source.clone();
     eframe::run_native(
         "sitescan",
         native,
         Box::new(move |cc| {
             let ctx = cc.egui_ctx.clone();
-            let source = LiveSource::spawn(site, move || ctx.request_repaint());
-            let mut app = WorkstationApp::new(cc, source, site.label(), persist);
+            let source = choice.start(move || ctx.request_repaint());
+            let mut app = WorkstationApp::new(cc, source, choice.label(), persist);
+            app.set_link_source(matches!(choice, SourceChoice::Link { .. }));
             if let Some((path, after_s)) = screenshot {
                 app = app.with_screenshot(ScreenshotPlan {
                     path,

@@ -13,6 +13,7 @@ use sitescan_core::mission::MissionState;
 use sitescan_core::plan::Viewpoint;
 use sitescan_core::types::{Pose2, RobotCommand};
 
+use super::link_feed::LinkStatus;
 use super::live::{BevFrame, ScaffoldRow, Update};
 use crate::renderer::PointChunks;
 
@@ -60,6 +61,8 @@ pub struct MissionView {
     pub goal: Option<Point2<f64>>,
     pub updates: u64,
     pub done: bool,
+    /// The link's latest state (a robot over the link only).
+    pub link: Option<LinkStatus>,
 }
 
 impl Default for MissionView {
@@ -86,13 +89,31 @@ impl Default for MissionView {
             goal: None,
             updates: 0,
             done: false,
+            link: None,
         }
     }
 }
 
 impl MissionView {
+    /// Forgets everything for a new source; the point store is kept (the renderer holds it)
+    /// and cleared, and the versions go on so that the texture and lines are made again.
+    pub fn reset(&mut self) {
+        if let Ok(mut store) = self.points.write() {
+            store.clear();
+        }
+        *self = MissionView {
+            points: self.points.clone(),
+            bev_version: self.bev_version + 1,
+            overlay_version: self.overlay_version + 1,
+            ..MissionView::default()
+        };
+    }
+
     pub fn apply(&mut self, u: Update) {
         self.updates += 1;
+        if u.link.is_some() {
+            self.link = u.link;
+        }
         self.time_s = u.time_s;
         self.state = u.state;
         if !u.new_points.is_empty()

@@ -58,14 +58,16 @@ impl Default for ScanPointParams {
 
 /// Which long face of a scaffold a view covers: seen from its footprint's +v side (left of
 /// the long axis) or its -v side.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub enum Face {
     Left,
     Right,
 }
 
 /// One place to stand and scan.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Viewpoint {
     pub scaffold_id: u32,
     pub face: Face,

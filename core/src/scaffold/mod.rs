@@ -37,7 +37,7 @@ pub enum Status {
 }
 
 /// One scaffold as the registry knows it.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Scaffold {
     /// Given in order of creation from 1, never reused (an id merged away is retired).
     pub id: u32,
