@@ -444,13 +444,45 @@ fn serve_client(shared: &Arc<Shared>, stream: TcpStream, peer: SocketAddr) {
         .send(ServerEvent::Disconnected { client: id, reason });
 }
 
+/// When a client that has not subscribed to anything gets the advertise again (see
+/// `client_loop`).
+const READVERTISE_AFTER: [Duration; 2] = [Duration::from_secs(2), Duration::from_secs(6)];
+
 /// Reads what arrived, writes what waits, sleeps until woken or 1 ms passed. Returns why it ended.
 fn client_loop(shared: &Shared, handle: &ClientHandle, ws: &mut WebSocket<TcpStream>) -> String {
     let mut client_channels: HashMap<u32, ClientChannel> = HashMap::new();
     let mut stalled = false;
+    let connected = Instant::now();
+    let mut readvertised = 0;
     loop {
         if shared.stop.load(Ordering::Relaxed) {
             return "server stopped".into();
+        }
+        // A client that has subscribed to nothing after a while may have missed the first
+        // advertise: the reference client (`@foxglove/ws-protocol`'s examples) attaches its
+        // handlers only after its `open` promise resolves, and frames that came in the same read
+        // as the upgrade response are gone by then. The channels are advertised again, twice at
+        // most; a client that knew them already keeps them (same ids).
+        if let Some(&after) = READVERTISE_AFTER.get(readvertised)
+            && connected.elapsed() >= after
+        {
+            readvertised += 1;
+            let unsubscribed = handle
+                .outbox
+                .lock()
+                .map(|o| o.subscriptions.is_empty())
+                .unwrap_or(false);
+            if unsubscribed && !shared.channels.is_empty() {
+                handle.send(
+                    None,
+                    Message::text(
+                        ServerMessage::Advertise {
+                            channels: shared.channels.clone(),
+                        }
+                        .to_json(),
+                    ),
+                );
+            }
         }
         // 1. Read everything that arrived: teleop and commands never wait behind our writes.
         loop {
