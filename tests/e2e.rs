@@ -20,6 +20,7 @@ mod real_recordings;
 mod sim_recording;
 mod slam2d;
 mod ui_link;
+mod ui_replay;
 mod ui_workstation;
 mod writer_roundtrip;
 mod yolo_peers;

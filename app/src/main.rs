@@ -39,8 +39,9 @@ struct Cli {
     #[arg(long, default_value_t = 8.0, requires = "screenshot")]
     after_secs: f64,
     /// What the workstation opens: `demo` (the built-in simulated site, live; the default),
-    /// `site:SEED` (a generated site, live) or `ws://HOST:PORT` (a robot over the live link:
-    /// `sitescan robot`, or any Foxglove WebSocket server such as foxglove_bridge).
+    /// `site:SEED` (a generated site, live), `ws://HOST:PORT` (a robot over the live link:
+    /// `sitescan robot`, or any Foxglove WebSocket server such as foxglove_bridge) or a
+    /// recording (MCAP or ROS 1 bag) to review on a timeline.
     #[arg(value_name = "SOURCE")]
     source: Option<String>,
     /// With a `ws://` source: the token the robot asks for.
@@ -73,8 +74,9 @@ fn parse_source(
                 .parse()
                 .map(|seed| SourceChoice::Site(SiteChoice::Seed(seed)))
                 .map_err(|e| anyhow::anyhow!("source {s:?}: the seed is not a number ({e})")),
+            None if std::path::Path::new(s).is_file() => Ok(SourceChoice::Recording(s.into())),
             None => anyhow::bail!(
-                "source {s:?}: the workstation opens `demo`, `site:SEED` or `ws://HOST:PORT` (recordings are not opened in the window yet; `sitescan info {s}` describes one)"
+                "source {s:?}: the workstation opens `demo`, `site:SEED`, `ws://HOST:PORT` or a recording (MCAP or ROS 1 bag), and there is no file {s:?}"
             ),
         },
     }

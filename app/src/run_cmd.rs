@@ -190,6 +190,7 @@ pub fn run(args: &RunArgs<'_>) -> anyhow::Result<RunSummary> {
                 lp.time(),
                 &step.events,
                 lp.mission().registry().scaffolds(),
+                &lp.mission().config().roi,
             )?;
         }
         if let (Some(j), Some(p)) = (journal.as_mut(), &journal_path) {
@@ -336,6 +337,7 @@ fn write_mission_topics(
     now: Time,
     events: &[Event],
     scaffolds: &[Scaffold],
+    roi: &sitescan_core::mission::MissionRoi,
 ) -> anyhow::Result<()> {
     let mut registry_changed = false;
     for e in events {
@@ -345,7 +347,8 @@ fn write_mission_topics(
                 "sitescan.MissionState",
                 ANY_SCHEMA,
                 now,
-                &json!({"from": from, "to": to, "reason": reason}),
+                // `state` as the live robot sends it; `roi` so that a review maps the same region.
+                &json!({"from": from, "to": to, "state": to, "reason": reason, "roi": roi}),
             )?,
             Event::PlanUpdated {
                 tour,

@@ -30,6 +30,9 @@ pub struct SceneFrame {
     /// Background, linear RGBA 0..1.
     pub clear_color: [f32; 4],
     pub points: Arc<RwLock<PointChunks>>,
+    /// Draw only the first this many points (a recording's map at the timeline's cursor: the
+    /// map only grows, so the map at any time is a prefix); None: all.
+    pub visible_points: Option<usize>,
     pub lines: Arc<Vec<LineVertex>>,
     /// Changes whenever `lines` does: the lines are uploaded again only then.
     pub lines_version: u64,
@@ -451,9 +454,15 @@ impl GpuScene {
         });
         pass.set_bind_group(0, &self.camera_bind_group, &[]);
         pass.set_pipeline(&self.point_pipeline);
+        let mut left = frame.visible_points.unwrap_or(usize::MAX);
         for chunk in self.chunks.iter().filter(|c| c.uploaded > 0) {
+            let n = (chunk.uploaded as usize).min(left);
+            if n == 0 {
+                break;
+            }
+            left -= n;
             pass.set_vertex_buffer(0, chunk.buffer.slice(..));
-            pass.draw(0..6, 0..chunk.uploaded);
+            pass.draw(0..6, 0..n as u32);
         }
         if let (Some(buffer), true) = (&self.line_buffer, self.line_count > 0) {
             pass.set_pipeline(&self.line_pipeline);

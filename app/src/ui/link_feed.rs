@@ -366,6 +366,7 @@ impl LinkFeed {
                 url: self.url.clone(),
                 stats: self.client.stats(),
             }),
+            replay: None,
         }
     }
 }
@@ -388,7 +389,7 @@ pub fn worker(
                 Ok(Control::Command(c)) => feed.command(c),
                 Ok(Control::Record(path)) => feed.record(path),
                 // The robot runs at its own pace.
-                Ok(Control::Speed(_)) => {}
+                Ok(Control::Speed(_) | Control::Seek(_)) => {}
                 Err(mpsc::TryRecvError::Empty) => break,
                 Err(mpsc::TryRecvError::Disconnected) => return,
             }

@@ -23,6 +23,7 @@ use sitescan_core::sim::{ColumnRunner, Site};
 use sitescan_core::types::{Pose2, RobotCommand};
 
 use super::link_feed::{self, LinkFeed, LinkStatus};
+use super::replay::{self, ReplayFeed, ReplayStatus};
 use crate::renderer::GpuPoint;
 use sitescan_core::closed_loop::{ClosedLoop, ClosedLoopConfig, LoopStep};
 
@@ -73,6 +74,8 @@ pub enum SourceChoice {
         url: String,
         token: Option<String>,
     },
+    /// A recording (MCAP or ROS 1 bag) to review.
+    Recording(std::path::PathBuf),
 }
 
 impl SourceChoice {
@@ -80,6 +83,7 @@ impl SourceChoice {
         match self {
             SourceChoice::Site(site) => site.label(),
             SourceChoice::Link { url, .. } => format!("robot at {url} (live link)"),
+            SourceChoice::Recording(path) => format!("recording {}", path.display()),
         }
     }
 
@@ -88,6 +92,13 @@ impl SourceChoice {
         match self {
             SourceChoice::Site(site) => LiveSource::spawn(*site, wake),
             SourceChoice::Link { url, token } => LiveSource::connect(url, token.clone(), wake),
+            SourceChoice::Recording(path) => match LiveSource::open_recording(path, wake) {
+                Ok(source) => source,
+                Err(e) => {
+                    log::error!("{e:#}");
+                    LiveSource::Failed(format!("{e:#}"))
+                }
+            },
         }
     }
 }
@@ -142,6 +153,8 @@ pub struct Update {
     pub done: bool,
     /// The link's state and counters (a robot over the link; None for the simulated source).
     pub link: Option<LinkStatus>,
+    /// The timeline of a recording under review (None for live sources).
+    pub replay: Option<ReplayStatus>,
 }
 
 /// The closed loop and what of it was published already.
@@ -301,6 +314,7 @@ impl<'a> Driver<'a> {
             step_ms,
             done: self.closed_loop.is_done(),
             link: None,
+            replay: None,
         }
     }
 }
@@ -332,6 +346,8 @@ pub enum Control {
     Speed(f64),
     /// Record the session into this MCAP from now on, or finish the recording (a link only).
     Record(Option<std::path::PathBuf>),
+    /// Move a recording's timeline to this time (seconds from its start).
+    Seek(f64),
 }
 
 /// The UI's handle on a live source. `poll` and `send` never block.
@@ -346,6 +362,8 @@ pub enum LiveSource {
         driver: Box<Driver<'static>>,
         queued: Vec<Update>,
     },
+    /// A source that could not start, and why (shown in the log; the view stays empty).
+    Failed(String),
 }
 
 impl LiveSource {
@@ -398,6 +416,31 @@ impl LiveSource {
         }
     }
 
+    /// A recording under review: opened here (an error names the file and what is wrong), read
+    /// on a worker thread that then serves the timeline.
+    pub fn open_recording(
+        path: &std::path::Path,
+        wake: impl Fn() + Send + 'static,
+    ) -> anyhow::Result<LiveSource> {
+        let feed = ReplayFeed::open(path)?;
+        let (control_tx, control_rx) = mpsc::channel::<Control>();
+        let (update_tx, update_rx) = mpsc::channel::<Update>();
+        std::thread::Builder::new()
+            .name("sitescan replay".into())
+            .spawn(move || replay::worker(feed, &control_rx, &update_tx, &wake))?;
+        Ok(LiveSource::Thread {
+            control: control_tx,
+            updates: update_rx,
+        })
+    }
+
+    /// Moves a recording's timeline (no-op on live sources).
+    pub fn seek(&mut self, time_s: f64) {
+        if let LiveSource::Thread { control, .. } = self {
+            let _ = control.send(Control::Seek(time_s));
+        }
+    }
+
     /// Records the session from now on into `path`, or finishes it (`None`).
     pub fn record(&mut self, path: Option<std::path::PathBuf>) {
         if let LiveSource::Thread { control, .. } = self {
@@ -436,6 +479,7 @@ impl LiveSource {
                 driver.command(command);
                 queued.push(driver.flush());
             }
+            LiveSource::Failed(_) => {}
         }
     }
 
@@ -451,6 +495,7 @@ impl LiveSource {
         match self {
             LiveSource::Thread { updates, .. } => updates.try_iter().collect(),
             LiveSource::Stepped { queued, .. } => std::mem::take(queued),
+            LiveSource::Failed(_) => Vec::new(),
         }
     }
 }
@@ -472,8 +517,9 @@ fn worker(
                     commanded = true;
                 }
                 Ok(Control::Speed(s)) => speed = s.clamp(0.0, 50.0),
-                // The simulated source has nothing to record from (`sitescan run --out` does).
-                Ok(Control::Record(_)) => {}
+                // The simulated source has nothing to record from (`sitescan run --out` does),
+                // and no timeline.
+                Ok(Control::Record(_) | Control::Seek(_)) => {}
                 Err(mpsc::TryRecvError::Empty) => break,
                 Err(mpsc::TryRecvError::Disconnected) => return,
             }

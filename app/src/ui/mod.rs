@@ -14,6 +14,8 @@ mod link_dialogs;
 pub mod link_feed;
 pub mod live;
 pub mod panels;
+pub mod replay;
+mod timeline;
 pub mod view;
 
 use std::path::PathBuf;
@@ -93,6 +95,10 @@ pub struct WorkstationApp {
     record_dialog: Option<String>,
     /// Whether the source is a link (recording is offered then).
     is_link: bool,
+    /// The file dialog's answer, while it is open.
+    file_pick: Option<std::sync::mpsc::Receiver<Option<PathBuf>>>,
+    /// Why the last recording could not be opened (shown until dismissed).
+    open_error: Option<String>,
 }
 
 impl WorkstationApp {
@@ -166,7 +172,12 @@ impl WorkstationApp {
             connect_dialog: None,
             record_dialog: None,
             is_link: false,
+            file_pick: None,
+            open_error: None,
         };
+        if let LiveSource::Failed(e) = &app.source {
+            app.open_error = Some(e.clone());
+        }
         app.source.set_speed(app.sim_speed);
         app.apply_theme(ctx);
         app
@@ -195,6 +206,13 @@ impl WorkstationApp {
     }
 
     fn send(&mut self, action: Action) {
+        if self.view.replay.is_some() {
+            // A recording has no robot behind it: say so rather than drop it silently.
+            self.view.log.push_back(format!(
+                "{action:?}: not sent, this is a recording (connect to a robot or open a live site to command one)"
+            ));
+            return;
+        }
         let command = operator_command(self.next_command, action);
         self.next_command += 1;
         self.sent.push(command.clone());
@@ -247,6 +265,13 @@ impl WorkstationApp {
         egui::MenuBar::new().ui(ui, |ui| {
             ui.menu_button("File", |ui| {
                 ui.label(format!("source: {}", self.source_label));
+                if ui
+                    .button("Open recording…")
+                    .on_hover_text("an MCAP or ROS 1 bag to review (or drop it on the window)")
+                    .clicked()
+                {
+                    self.pick_recording();
+                }
                 if ui.button("Connect to robot…").clicked() {
                     self.connect_dialog = Some(ConnectDialog {
                         url: "ws://127.0.0.1:8765".into(),
@@ -450,6 +475,9 @@ impl WorkstationApp {
 
         egui::Panel::top("menu").show(ui, |ui| self.menu_ui(ui));
         egui::Panel::bottom("status").show(ui, |ui| self.status_bar_ui(ui));
+        if self.view.replay.is_some() {
+            egui::Panel::bottom("timeline").show(ui, |ui| self.timeline_ui(ui));
+        }
         egui::CentralPanel::default().show(ui, |ui| {
             let mut behavior = Behavior {
                 panels: &mut self.panels,
@@ -460,6 +488,7 @@ impl WorkstationApp {
         });
 
         self.dialogs_ui(&ctx);
+        self.file_inputs(&ctx);
         for action in std::mem::take(&mut self.shared.outbox) {
             self.send(action);
         }

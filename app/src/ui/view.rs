@@ -15,6 +15,7 @@ use sitescan_core::types::{Pose2, RobotCommand};
 
 use super::link_feed::LinkStatus;
 use super::live::{BevFrame, ScaffoldRow, Update};
+use super::replay::ReplayStatus;
 use crate::renderer::PointChunks;
 
 /// The trajectory keeps a point when the robot moved this far (enough for a smooth line).
@@ -63,6 +64,8 @@ pub struct MissionView {
     pub done: bool,
     /// The link's latest state (a robot over the link only).
     pub link: Option<LinkStatus>,
+    /// The timeline of a recording under review.
+    pub replay: Option<ReplayStatus>,
 }
 
 impl Default for MissionView {
@@ -90,6 +93,7 @@ impl Default for MissionView {
             updates: 0,
             done: false,
             link: None,
+            replay: None,
         }
     }
 }
@@ -189,6 +193,17 @@ impl MissionView {
             step_ms: u.step_ms,
         });
         self.done = u.done;
+        if let Some(mut replay) = u.replay {
+            // The timeline's cursor decides the trajectory and the plots, not the order of
+            // updates (a seek goes back).
+            let trajectory = std::mem::take(&mut replay.trajectory);
+            if trajectory != self.trajectory {
+                self.trajectory = trajectory;
+                self.overlay_version += 1;
+            }
+            self.samples = std::mem::take(&mut replay.samples);
+            self.replay = Some(replay);
+        }
     }
 
     /// The scaffold with this id, if known.

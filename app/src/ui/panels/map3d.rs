@@ -107,6 +107,7 @@ impl Map3dPanel {
                 [0.93, 0.94, 0.95, 1.0]
             },
             points: view.points.clone(),
+            visible_points: view.replay.as_ref().map(|r| r.visible_points),
             lines: self.lines.clone(),
             lines_version: self.lines_version,
         };

@@ -1,0 +1,672 @@
+//! Review of a recording in the window (`sitescan FILE`, File > Open recording…, a file dropped
+//! on the window): read once on a worker thread, then a timeline over what was read.
+//!
+//! Owns [`ReplayFeed`] and its worker. Reading feeds the recording's registered clouds and poses
+//! through the mission core as they were recorded (the core the robot runs: map, BEV, detector,
+//! registry, plan) and keeps, for every [`SNAPSHOT_PERIOD_S`] of recording time, what the panels
+//! show. Scrubbing is then a lookup, never a re-run: the map on the GPU is the mission's final
+//! map drawn up to the points it had at the cursor (a map only grows, so the map at any time is
+//! a prefix of it), the BEV image is the snapshot's (kept zstd-compressed). Where the file holds
+//! the robot's own mission topics (a session recorded from the live link, `sitescan run --out`),
+//! the scaffolds and the mission state shown are the robot's, not the re-run's.
+
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use nalgebra::Point2;
+use serde_json::Value;
+use sitescan_core::bev::{BevScale, Image8};
+use sitescan_core::detect::Detection;
+use sitescan_core::detect::geometric::GeometricDetector;
+use sitescan_core::io::{Envelope, Message, Recording, Role};
+use sitescan_core::link::topics::{SCAFFOLDS_TOPIC, STATE_TOPIC};
+use sitescan_core::mission::{
+    Event, Mission, MissionConfig, MissionRoi, MissionState, SensorMessage,
+};
+use sitescan_core::plan::Viewpoint;
+use sitescan_core::scaffold::{Scaffold, scan_distance_m};
+use sitescan_core::types::{Pose2, Time, pose2_from_pose3};
+
+use super::live::{BevFrame, Control, ScaffoldRow, Update, state_name};
+use super::view::Sample;
+
+/// A snapshot of the panels is kept this often (recording time).
+pub const SNAPSHOT_PERIOD_S: f64 = 1.0;
+/// While reading, the window is updated this often (wall time).
+const READ_UPDATE_PERIOD: Duration = Duration::from_millis(150);
+/// While playing or after a seek, updates go out this often.
+const PLAY_UPDATE_PERIOD: Duration = Duration::from_millis(50);
+/// Without the robot's region in the file: a square this wide around the first pose.
+const FALLBACK_ROI_M: f64 = 60.0;
+
+/// Where the timeline stands, for the timeline bar.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayStatus {
+    pub path: String,
+    /// Recording time read so far, and the whole recording's span (seconds from its start).
+    pub read_s: f64,
+    pub duration_s: f64,
+    /// Reading is finished (the timeline can go anywhere in it).
+    pub done_reading: bool,
+    pub cursor_s: f64,
+    pub playing: bool,
+    /// Recorded seconds per wall second while playing.
+    pub speed: f64,
+    /// Map points drawn at the cursor.
+    pub visible_points: usize,
+    /// The trajectory up to the cursor (the view replaces its own with it).
+    pub trajectory: Vec<[f32; 3]>,
+    /// The plots' samples up to the cursor.
+    pub samples: Vec<Sample>,
+    /// Why reading stopped early, if it did (what was read stays).
+    pub error: Option<String>,
+}
+
+/// What the panels show at one time of the recording.
+#[derive(Debug, Clone)]
+struct Snapshot {
+    time_s: f64,
+    state: MissionState,
+    path_in_map: Vec<Point2<f64>>,
+    tour: Vec<Viewpoint>,
+    scaffolds: Vec<ScaffoldRow>,
+    detections: Vec<Detection>,
+    map_points: usize,
+    map_version: u64,
+    /// Index into `bevs` of the BEV at this time.
+    bev: Option<usize>,
+    /// Log lines (of `log`) up to this time.
+    log_lines: usize,
+}
+
+/// A BEV image, compressed (mostly empty pixels: 20 to 50 times smaller).
+struct PackedBev {
+    grid: sitescan_core::bev::BevGrid,
+    width_px: u32,
+    height_px: u32,
+    format: sitescan_core::bev::PixelFormat,
+    zstd: Vec<u8>,
+    map_version: u64,
+}
+
+impl PackedBev {
+    fn pack(frame: &BevFrame) -> Option<PackedBev> {
+        Some(PackedBev {
+            grid: frame.grid,
+            width_px: frame.image.width_px,
+            height_px: frame.image.height_px,
+            format: frame.image.format,
+            zstd: zstd::bulk::compress(&frame.image.pixels, 1).ok()?,
+            map_version: frame.map_version,
+        })
+    }
+
+    fn unpack(&self) -> Option<BevFrame> {
+        let n = self.width_px as usize * self.height_px as usize * self.format.bytes_per_pixel();
+        let pixels = zstd::bulk::decompress(&self.zstd, n).ok()?;
+        Some(BevFrame {
+            grid: self.grid,
+            image: Image8 {
+                width_px: self.width_px,
+                height_px: self.height_px,
+                format: self.format,
+                pixels,
+            },
+            map_version: self.map_version,
+        })
+    }
+}
+
+/// One message as the read-ahead made it.
+enum Read {
+    Message(Envelope),
+    Json(std::sync::Arc<str>, Value),
+}
+
+/// The recording's robot mission topics, when the file has them (the robot is the authority).
+#[derive(Default)]
+struct Recorded {
+    state: Option<MissionState>,
+    scaffolds: Option<Vec<ScaffoldRow>>,
+}
+
+/// A recording being read, and the timeline over it.
+pub struct ReplayFeed {
+    path: PathBuf,
+    /// Taken while reading (the stream borrows it).
+    recording: Option<Recording>,
+    start_ns: u64,
+    duration_s: f64,
+    mission: Mission,
+    recorded: Recorded,
+    has_recorded_topics: bool,
+    snapshots: Vec<Snapshot>,
+    bevs: Vec<PackedBev>,
+    /// Every pose: (time, pose, speed).
+    poses: Vec<(f64, Pose2, f64)>,
+    /// Map size after every cloud: (time, points).
+    map_sizes: Vec<(f64, usize)>,
+    log: Vec<String>,
+    detections: Vec<Detection>,
+    tour: Vec<Viewpoint>,
+    read_s: f64,
+    done_reading: bool,
+    error: Option<String>,
+    /// Map points handed to the view so far.
+    sent_points: usize,
+    cursor_s: f64,
+    playing: bool,
+    speed: f64,
+    /// What the last update showed: (snapshot index, cursor) — nothing is sent again unchanged.
+    shown: Option<(usize, f64)>,
+    bev_shown: Option<usize>,
+    /// The tour last sent (the 3D lines are rebuilt only when it changes).
+    tour_shown: Option<Vec<Viewpoint>>,
+    log_shown: usize,
+}
+
+impl ReplayFeed {
+    /// Opens the file (an error names it and what is wrong); reading starts with [`Self::read`].
+    pub fn open(path: &Path) -> anyhow::Result<ReplayFeed> {
+        let recording = Recording::open(path)?;
+        let blocks = &recording.catalog().blocks;
+        let start_ns = blocks.iter().map(|b| b.start_ns).min().unwrap_or(0);
+        let end_ns = blocks.iter().map(|b| b.end_ns).max().unwrap_or(start_ns);
+        anyhow::ensure!(
+            recording.roles().topic_for(Role::RegisteredScan).is_some()
+                || recording.roles().topic_for(Role::Odometry).is_some(),
+            "{}: no registered clouds and no odometry to show (`sitescan info` lists its topics and roles)",
+            path.display()
+        );
+        let has_recorded_topics = recording
+            .catalog()
+            .channels
+            .iter()
+            .any(|c| c.topic == SCAFFOLDS_TOPIC);
+        let roi = first_roi(&recording).unwrap_or_else(|| {
+            let (center_x_m, center_y_m) =
+                first_pose(&recording).map_or((0.0, 0.0), |p| (p.translation.x, p.translation.y));
+            MissionRoi {
+                center_x_m,
+                center_y_m,
+                size_x_m: FALLBACK_ROI_M,
+                size_y_m: FALLBACK_ROI_M,
+            }
+        });
+        let config = MissionConfig {
+            roi,
+            ..MissionConfig::default()
+        };
+        let mission = Mission::new(config, Box::new(GeometricDetector::default()))
+            .map_err(|e| anyhow::anyhow!("{}: the mission core refused it: {e}", path.display()))?;
+        Ok(ReplayFeed {
+            path: path.to_path_buf(),
+            recording: Some(recording),
+            start_ns,
+            duration_s: end_ns.saturating_sub(start_ns) as f64 * 1e-9,
+            mission,
+            recorded: Recorded::default(),
+            has_recorded_topics,
+            snapshots: Vec::new(),
+            bevs: Vec::new(),
+            poses: Vec::new(),
+            map_sizes: Vec::new(),
+            log: vec![format!("reading {}", path.display())],
+            detections: Vec::new(),
+            tour: Vec::new(),
+            read_s: 0.0,
+            done_reading: false,
+            error: None,
+            sent_points: 0,
+            cursor_s: 0.0,
+            playing: false,
+            speed: 1.0,
+            shown: None,
+            bev_shown: None,
+            tour_shown: None,
+            log_shown: 0,
+        })
+    }
+
+    fn rel_s(&self, t: Time) -> f64 {
+        (t.as_log_time().saturating_sub(self.start_ns)) as f64 * 1e-9
+    }
+
+    /// Reads the whole file, calling `progress` every [`READ_UPDATE_PERIOD`] (it returns false
+    /// to stop: the window went away). A message that does not decode is logged and skipped.
+    fn read(&mut self, progress: &mut dyn FnMut(&mut ReplayFeed) -> bool) {
+        let Some(recording) = self.recording.take() else {
+            return;
+        };
+        let roles = recording.roles();
+        let cloud_topic = roles.topic_for(Role::RegisteredScan).map(str::to_string);
+        let odom_topic = roles.topic_for(Role::Odometry).map(str::to_string);
+        let rec = &recording;
+        // Decoding runs in the stream's parallel read-ahead.
+        let stream = recording.raw_messages().map_ahead(move |raw| {
+            let topic = rec.topic_of(&raw)?.clone();
+            let t = Time::from_log_time(raw.log_time_ns);
+            let item = match &*topic {
+                STATE_TOPIC | SCAFFOLDS_TOPIC => serde_json::from_slice::<Value>(&raw.data)
+                    .map(|v| Read::Json(topic.clone(), v))
+                    .map_err(|e| format!("{topic} at {t}: not JSON: {e}")),
+                tp if Some(tp) == cloud_topic.as_deref() || Some(tp) == odom_topic.as_deref() => {
+                    match rec.decode(&raw) {
+                        Ok(Some(env)) => Ok(Read::Message(env)),
+                        Ok(None) => return None,
+                        Err(e) => Err(e.to_string()),
+                    }
+                }
+                _ => return None,
+            };
+            Some((t, item))
+        });
+        let mut last_update = Instant::now();
+        let mut next_snapshot_s = 0.0;
+        let mut skipped = 0u64;
+        for item in stream {
+            let (stamp, read) = match item {
+                Ok(Some((stamp, Ok(read)))) => (stamp, read),
+                Ok(None) => continue,
+                Ok(Some((_, Err(e)))) => {
+                    skipped += 1;
+                    if skipped <= 20 {
+                        self.log.push(format!("skipped: {e}"));
+                    }
+                    continue;
+                }
+                Err(e) => {
+                    self.log.push(format!("skipped a damaged part: {e}"));
+                    continue;
+                }
+            };
+            let t = self.rel_s(stamp);
+            self.take(read, stamp, t);
+            self.read_s = self.read_s.max(t);
+            if self.read_s >= next_snapshot_s {
+                self.snapshot(self.read_s);
+                next_snapshot_s = self.read_s + SNAPSHOT_PERIOD_S;
+            }
+            if last_update.elapsed() >= READ_UPDATE_PERIOD {
+                last_update = Instant::now();
+                self.cursor_s = self.read_s;
+                if !progress(self) {
+                    return;
+                }
+            }
+        }
+        if skipped > 20 {
+            self.log.push(format!("{skipped} messages skipped in all"));
+        }
+        let error = recording
+            .catalog()
+            .error
+            .as_ref()
+            .map(|e| format!("the file ends early: {e}"));
+        if let Some(e) = &error {
+            self.log.push(e.clone());
+        }
+        let end = self.read_s;
+        self.snapshot(end);
+        self.finish(error);
+    }
+
+    fn finish(&mut self, error: Option<String>) {
+        self.done_reading = true;
+        self.error = error;
+        self.duration_s = self.read_s;
+        self.cursor_s = self.read_s;
+        self.log.push(format!(
+            "read {:.1} s of recording: {} map points, {} scaffolds; the timeline goes anywhere in it",
+            self.read_s,
+            self.mission.map().len(),
+            self.mission.registry().scaffolds().len()
+        ));
+    }
+
+    /// One message of the recording into the mission (or the robot's recorded topics).
+    fn take(&mut self, read: Read, stamp: Time, t: f64) {
+        let events = match read {
+            Read::Message(Envelope {
+                message: Message::PointCloud(cloud),
+                ..
+            }) => {
+                let mut events = self.mission.ingest(SensorMessage::Cloud(cloud));
+                self.map_sizes.push((t, self.mission.map().len()));
+                events.extend(self.mission.tick(stamp).events);
+                events
+            }
+            Read::Message(Envelope {
+                message: Message::Odometry(odom),
+                ..
+            }) => {
+                let pose = pose2_from_pose3(&odom.frame_from_child);
+                let speed = odom.twist.linear_mps.xy().norm();
+                self.poses.push((t, pose, speed));
+                self.mission.ingest(SensorMessage::Odometry(odom))
+            }
+            Read::Message(_) => Vec::new(),
+            Read::Json(topic, v) if &*topic == SCAFFOLDS_TOPIC => {
+                if let Some(list) = parse::<Vec<Scaffold>>(v.get("scaffolds")) {
+                    self.recorded.scaffolds = Some(rows(list));
+                }
+                Vec::new()
+            }
+            Read::Json(_, v) => {
+                if let Some(s) = parse::<MissionState>(v.get("state").or(v.get("to"))) {
+                    if self.recorded.state != Some(s) {
+                        self.log
+                            .push(format!("{t:7.1} s  robot: {}", state_name(&s)));
+                    }
+                    self.recorded.state = Some(s);
+                }
+                Vec::new()
+            }
+        };
+        for e in events {
+            match e {
+                Event::StateChanged { from, to, reason } if !self.has_recorded_topics => {
+                    self.log.push(format!(
+                        "{t:7.1} s  {} -> {}: {reason}",
+                        state_name(&from),
+                        state_name(&to)
+                    ));
+                }
+                Event::Detections { detections, .. } => self.detections = detections,
+                Event::PlanUpdated { tour, .. } => self.tour = tour,
+                _ => {}
+            }
+        }
+    }
+
+    /// What the panels show now, kept for time `t`.
+    fn snapshot(&mut self, t: f64) {
+        let mission = &self.mission;
+        let map = mission.map();
+        let bev_version = mission.bev().map_version();
+        let bev = match self.bevs.last() {
+            Some(b) if b.map_version == bev_version => Some(self.bevs.len() - 1),
+            _ if map.is_empty() => None,
+            _ => {
+                let frame = BevFrame {
+                    grid: *mission.bev().grid(),
+                    image: mission.bev().to_rgb8(map.ground(), &BevScale::default()),
+                    map_version: bev_version,
+                };
+                PackedBev::pack(&frame).map(|p| {
+                    self.bevs.push(p);
+                    self.bevs.len() - 1
+                })
+            }
+        };
+        let scaffolds = match &self.recorded.scaffolds {
+            Some(list) if self.has_recorded_topics => list.clone(),
+            _ => rows(mission.registry().scaffolds().to_vec()),
+        };
+        let state = match self.recorded.state {
+            Some(s) if self.has_recorded_topics => s,
+            _ => mission.state(),
+        };
+        self.snapshots.push(Snapshot {
+            time_s: t,
+            state,
+            path_in_map: mission.path_in_map().map(<[_]>::to_vec).unwrap_or_default(),
+            tour: self.tour.clone(),
+            scaffolds,
+            detections: self.detections.clone(),
+            map_points: map.len(),
+            map_version: map.version(),
+            bev,
+            log_lines: self.log.len(),
+        });
+    }
+
+    fn seek(&mut self, t: f64) {
+        let end = if self.done_reading {
+            self.duration_s
+        } else {
+            self.read_s
+        };
+        self.cursor_s = t.clamp(0.0, end);
+    }
+
+    /// The update for the cursor (None when nothing changed since the last one).
+    fn update(&mut self) -> Option<Update> {
+        let k = self
+            .snapshots
+            .partition_point(|s| s.time_s <= self.cursor_s)
+            .checked_sub(1)?;
+        if self.shown == Some((k, self.cursor_s)) && self.sent_points == self.mission.map().len() {
+            return None;
+        }
+        self.shown = Some((k, self.cursor_s));
+        let snap = &self.snapshots[k];
+        // Every point of the map goes to the GPU once; the cursor picks how many are drawn.
+        let map = self.mission.map();
+        let mut new_points = Vec::with_capacity(map.len().saturating_sub(self.sent_points));
+        for i in self.sent_points..map.len() {
+            if let (Some(p), Some(intensity)) = (map.point_in_map(i), map.max_intensity(i)) {
+                new_points.push([p[0], p[1], p[2], intensity]);
+            }
+        }
+        self.sent_points = map.len();
+        let at = |v: &[(f64, usize)]| v.partition_point(|(t, _)| *t <= self.cursor_s);
+        let visible_points = match at(&self.map_sizes) {
+            0 => 0,
+            n => self.map_sizes[n - 1].1,
+        };
+        let poses_to = self.poses.partition_point(|(t, _, _)| *t <= self.cursor_s);
+        let (pose, speed_mps) = match poses_to.checked_sub(1) {
+            Some(i) => (Some(self.poses[i].1), self.poses[i].2),
+            None => (None, 0.0),
+        };
+        let trajectory = thin_trajectory(&self.poses[..poses_to]);
+        let bev = match snap.bev {
+            Some(b) if self.bev_shown != Some(b) => {
+                self.bev_shown = Some(b);
+                self.bevs[b].unpack()
+            }
+            _ => None,
+        };
+        let samples = self.snapshots[..=k]
+            .iter()
+            .map(|s| Sample {
+                time_s: s.time_s,
+                map_points: s.map_points,
+                scaffolds: s.scaffolds.len(),
+                detections: Some(s.detections.len()),
+                speed_mps: self
+                    .poses
+                    .get(
+                        self.poses
+                            .partition_point(|(t, _, _)| *t <= s.time_s)
+                            .saturating_sub(1),
+                    )
+                    .map_or(0.0, |p| p.2),
+                step_ms: 0.0,
+            })
+            .collect();
+        // Log lines come as they are read; a seek does not repeat them.
+        let log_to = if self.done_reading {
+            self.log.len()
+        } else {
+            snap.log_lines.max(self.log_shown)
+        };
+        let log = self.log[self.log_shown.min(log_to)..log_to].to_vec();
+        self.log_shown = log_to;
+        let tour = (self.tour_shown.as_ref() != Some(&snap.tour)).then(|| snap.tour.clone());
+        if tour.is_some() {
+            self.tour_shown = tour.clone();
+        }
+        let goal = match snap.state {
+            MissionState::GoingToGoal { x_m, y_m } => Some(Point2::new(x_m, y_m)),
+            _ => None,
+        };
+        Some(Update {
+            time_s: self.cursor_s,
+            state: snap.state,
+            pose,
+            path_in_map: snap.path_in_map.clone(),
+            tour,
+            scaffolds: snap.scaffolds.clone(),
+            detections: Some(snap.detections.clone()),
+            new_points,
+            map_points: snap.map_points,
+            map_version: snap.map_version,
+            bev,
+            log,
+            acks: Vec::new(),
+            robot_commands: Vec::new(),
+            goal,
+            speed_mps,
+            step_ms: 0.0,
+            done: false,
+            link: None,
+            replay: Some(ReplayStatus {
+                path: self.path.display().to_string(),
+                read_s: self.read_s,
+                duration_s: if self.done_reading {
+                    self.duration_s
+                } else {
+                    self.duration_s.max(self.read_s)
+                },
+                done_reading: self.done_reading,
+                cursor_s: self.cursor_s,
+                playing: self.playing,
+                speed: self.speed,
+                visible_points,
+                trajectory,
+                samples,
+                error: self.error.clone(),
+            }),
+        })
+    }
+}
+
+/// The first region of interest the robot's state messages name, if any.
+fn first_roi(recording: &Recording) -> Option<MissionRoi> {
+    for item in recording.raw_messages_on(&[STATE_TOPIC]).take(50) {
+        let raw = item.ok()?;
+        let v: Value = serde_json::from_slice(&raw.data).ok()?;
+        if let Some(roi) = parse::<MissionRoi>(v.get("roi")) {
+            return Some(roi);
+        }
+    }
+    None
+}
+
+/// The first pose of the odometry topic, if any.
+fn first_pose(recording: &Recording) -> Option<Pose2> {
+    let topic = recording.roles().topic_for(Role::Odometry)?;
+    let raw = recording.raw_messages_on(&[topic]).next()?.ok()?;
+    match recording.decode(&raw).ok()??.message {
+        Message::Odometry(o) => Some(pose2_from_pose3(&o.frame_from_child)),
+        _ => None,
+    }
+}
+
+fn rows(list: Vec<Scaffold>) -> Vec<ScaffoldRow> {
+    let distance = MissionConfig::default().scan_points.distance;
+    list.into_iter()
+        .map(|scaffold| ScaffoldRow {
+            scan_distance_m: scan_distance_m(scaffold.height_m, &distance).ok(),
+            scaffold,
+        })
+        .collect()
+}
+
+fn parse<T: serde::de::DeserializeOwned>(v: Option<&Value>) -> Option<T> {
+    v.and_then(|v| serde_json::from_value(v.clone()).ok())
+}
+
+/// The poses as a line: a point whenever the robot moved 0.1 m.
+fn thin_trajectory(poses: &[(f64, Pose2, f64)]) -> Vec<[f32; 3]> {
+    let mut line: Vec<[f32; 3]> = Vec::new();
+    for (_, p, _) in poses {
+        let q = [p.translation.x as f32, p.translation.y as f32, 0.0];
+        let far = line.last().is_none_or(|l| {
+            let (dx, dy) = (f64::from(q[0] - l[0]), f64::from(q[1] - l[1]));
+            dx * dx + dy * dy >= 0.01
+        });
+        if far {
+            line.push(q);
+        }
+    }
+    line
+}
+
+/// The feed's thread: reads the file (updating the window as it goes), then serves the
+/// timeline: play, pause, speed and seek from the UI. Ends when the UI drops its side.
+pub fn worker(
+    mut feed: ReplayFeed,
+    control: &mpsc::Receiver<Control>,
+    updates: &mpsc::Sender<Update>,
+    wake: &dyn Fn(),
+) {
+    // While reading, controls wait; the view follows the reading.
+    feed.read(&mut |feed| {
+        if let Some(u) = feed.update() {
+            if updates.send(u).is_err() {
+                return false;
+            }
+            wake();
+        }
+        true
+    });
+    // What the UI sent while reading: a seek counts; a speed was the simulated source's
+    // setting (the review starts paused at the end, the whole mission in view).
+    for c in control.try_iter() {
+        if let Control::Seek(t) = c {
+            feed.seek(t);
+        }
+    }
+    feed.shown = None;
+    let mut last = Instant::now();
+    loop {
+        let wait = if feed.playing {
+            PLAY_UPDATE_PERIOD
+        } else {
+            Duration::from_millis(200)
+        };
+        let received = control.recv_timeout(wait);
+        if received.is_ok() {
+            // Whatever the UI asked for is shown, even where the cursor stays.
+            feed.shown = None;
+        }
+        match received {
+            Ok(Control::Seek(t)) => feed.seek(t),
+            Ok(Control::Speed(s)) => {
+                if s > 0.0 {
+                    feed.speed = s.min(100.0);
+                    if !feed.playing && feed.cursor_s >= feed.duration_s {
+                        feed.cursor_s = 0.0;
+                    }
+                    feed.playing = true;
+                } else {
+                    feed.playing = false;
+                }
+            }
+            // A recording is not commanded, nor recorded again.
+            Ok(Control::Command(_) | Control::Record(_)) => {}
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
+            Err(mpsc::RecvTimeoutError::Disconnected) => return,
+        }
+        let now = Instant::now();
+        if feed.playing {
+            let t = feed.cursor_s + (now - last).as_secs_f64() * feed.speed;
+            feed.seek(t);
+            if feed.cursor_s >= feed.duration_s {
+                feed.playing = false;
+                feed.shown = None;
+            }
+        }
+        last = now;
+        if let Some(u) = feed.update() {
+            if updates.send(u).is_err() {
+                return;
+            }
+            wake();
+        }
+    }
+}
