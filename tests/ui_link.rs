@@ -19,7 +19,7 @@ use sitescan_workstation::ui::WorkstationApp;
 use sitescan_workstation::ui::live::{LiveSource, SiteChoice};
 
 use crate::common;
-use crate::link_support::{sitescan, start_robot};
+use crate::link_support::{sitescan, start_robot, start_robot_on};
 
 fn harness() -> Harness<'static, WorkstationApp> {
     let render_state = create_render_state(default_wgpu_setup(), RendererOptions::PREDICTABLE);
@@ -211,4 +211,19 @@ fn the_window_connects_to_a_robot_approves_records_and_survives_its_death() {
     if let Ok(image) = h.render() {
         let _ = image.save(dir.join("window.png"));
     }
+
+    // The robot comes back on the same port: the window reconnects by itself (backoff),
+    // subscribes again and goes on adding to what it kept.
+    let _robot = start_robot_on(port);
+    wait_for(&mut h, Duration::from_secs(60), "the link up again", |a| {
+        link_state(a) == Some(LinkState::Connected)
+            && a.view.link.as_ref().is_some_and(|l| l.stats.connects >= 2)
+    });
+    wait_for(
+        &mut h,
+        Duration::from_secs(60),
+        "the map growing again",
+        |a| a.view.map_points > points,
+    );
+    assert!(!h.state().view.scaffolds.is_empty());
 }

@@ -142,6 +142,61 @@ fn a_click_on_the_bev_selects_that_scaffold_in_the_table() {
 }
 
 #[test]
+fn the_selected_scaffolds_points_export_to_ply_and_las() {
+    let mut h = harness();
+    advance_until(&mut h, 400, "a scaffold", |a| !a.view.scaffolds.is_empty());
+    let s = h.state().view.scaffolds[0].scaffold;
+    h.state_mut().shared.selected = Some(s.id);
+    h.run_steps(2);
+    // The button is there for the selection (it opens the system's save dialog, which a
+    // headless test cannot drive: the export it starts is called directly).
+    h.get_by_label(&format!("export #{} points…", s.id));
+    let dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/test-scratch/ui_export");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    let (ply, las) = (dir.join("scaffold.ply"), dir.join("scaffold.las"));
+    h.state_mut().export_scaffold(s.id, &ply);
+    h.state_mut().export_scaffold(s.id, &las);
+    let done = |a: &WorkstationApp| {
+        a.view
+            .log
+            .iter()
+            .filter(|l| l.starts_with("exported "))
+            .count()
+    };
+    for _ in 0..100 {
+        if done(h.state()) == 2 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.run_steps(1);
+    }
+    let lines: Vec<&String> = h
+        .state()
+        .view
+        .log
+        .iter()
+        .filter(|l| l.starts_with("exported "))
+        .collect();
+    assert_eq!(lines.len(), 2, "{:?}", h.state().view.log);
+    let n: usize = lines[0]
+        .split_whitespace()
+        .nth(1)
+        .and_then(|n| n.parse().ok())
+        .expect("a point count");
+    assert!(n > 100, "{n} points exported");
+    let text = std::fs::read(&ply).expect("the PLY");
+    let head = String::from_utf8_lossy(&text[..200.min(text.len())]).into_owned();
+    assert!(head.contains(&format!("element vertex {n}")), "{head}");
+    // LAS 1.2: the point count at byte 107, little-endian.
+    let bytes = std::fs::read(&las).expect("the LAS");
+    assert_eq!(&bytes[..4], b"LASF");
+    let count = u32::from_le_bytes([bytes[107], bytes[108], bytes[109], bytes[110]]);
+    assert_eq!(count as usize, n);
+}
+
+#[test]
 fn a_goal_clicked_on_the_bev_becomes_the_robots_next_goal() {
     let mut h = harness();
     advance_until(&mut h, 200, "a pose and a BEV", |a| {

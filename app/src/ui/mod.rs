@@ -9,6 +9,7 @@
 //! W A S D / arrows, P pause / resume, R replan, G pick a goal on the map, T top view,
 //! F follow the robot, Ctrl+Shift+L reset the layout.
 
+mod export;
 pub mod layout;
 mod link_dialogs;
 pub mod link_feed;
@@ -99,6 +100,11 @@ pub struct WorkstationApp {
     file_pick: Option<std::sync::mpsc::Receiver<Option<PathBuf>>>,
     /// Why the last recording could not be opened (shown until dismissed).
     open_error: Option<String>,
+    /// The save dialog's answer for an export, while it is open.
+    export_pick: Option<std::sync::mpsc::Receiver<Option<(u32, PathBuf)>>>,
+    /// Finished exports (the log says what came of them).
+    exports: std::sync::mpsc::Receiver<export::ExportResult>,
+    exports_tx: std::sync::mpsc::Sender<export::ExportResult>,
 }
 
 impl WorkstationApp {
@@ -152,6 +158,7 @@ impl WorkstationApp {
         if !has_every_pane(&p.tree) {
             p.tree = default_tree();
         }
+        let (exports_tx, exports) = std::sync::mpsc::channel();
         let mut app = Self {
             source,
             source_label,
@@ -174,6 +181,9 @@ impl WorkstationApp {
             is_link: false,
             file_pick: None,
             open_error: None,
+            export_pick: None,
+            exports,
+            exports_tx,
         };
         if let LiveSource::Failed(e) = &app.source {
             app.open_error = Some(e.clone());
@@ -489,6 +499,8 @@ impl WorkstationApp {
 
         self.dialogs_ui(&ctx);
         self.file_inputs(&ctx);
+        self.export_requested();
+        self.export_progress();
         for action in std::mem::take(&mut self.shared.outbox) {
             self.send(action);
         }

@@ -28,6 +28,8 @@ pub struct Shared {
     pub picking_goal: bool,
     /// Operator actions to send (the app sends them after the panels ran).
     pub outbox: Vec<Action>,
+    /// A scaffold whose points the inspector wants in a file (the app asks where).
+    pub export_request: Option<u32>,
 }
 
 impl Shared {

@@ -1,5 +1,6 @@
 //! The scaffold panel: the registry as a table (id, position, footprint, height, scan
-//! distance, observations, status) with approve and reject, sort and filter.
+//! distance, observations, status) with approve and reject, sort and filter, and the export of
+//! the selected scaffold's points.
 //!
 //! Owns the sort column, the filter and the scroll to a selection made elsewhere.
 
@@ -123,6 +124,18 @@ impl ScaffoldPanel {
                         ui.selectable_value(&mut self.filter, f, format!("{f:?}").to_lowercase());
                     }
                 });
+            if let Some(id) = shared.selected.filter(|id| view.scaffold(*id).is_some()) {
+                ui.separator();
+                if ui
+                    .button(format!("export #{id} points…"))
+                    .on_hover_text(
+                        "the map points inside its footprint (grown by 0.3 m), as PLY or LAS",
+                    )
+                    .clicked()
+                {
+                    shared.export_request = Some(id);
+                }
+            }
         });
         let rows = self.rows(view);
         let selected_row = shared
