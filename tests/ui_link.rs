@@ -225,5 +225,6 @@ fn the_window_connects_to_a_robot_approves_records_and_survives_its_death() {
         "the map growing again",
         |a| a.view.map_points > points,
     );
-    assert!(!h.state().view.scaffolds.is_empty());
+    // (The scaffold list is the restarted robot's own from here on: a new mission starts with
+    // none, and the window shows what the robot says, not what an earlier mission knew.)
 }

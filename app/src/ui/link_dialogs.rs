@@ -114,6 +114,20 @@ impl WorkstationApp {
             self.connect(ctx, &d.url, Some(d.token));
         }
         let mut start = None;
+        let mut browse = false;
+        // The save dialog's answer, when it came.
+        if let Some(rx) = &self.record_pick {
+            match rx.try_recv() {
+                Ok(picked) => {
+                    self.record_pick = None;
+                    if let (Some(p), Some(path)) = (picked, self.record_dialog.as_mut()) {
+                        *path = p.display().to_string();
+                    }
+                }
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => self.record_pick = None,
+                Err(std::sync::mpsc::TryRecvError::Empty) => {}
+            }
+        }
         if let Some(path) = &mut self.record_dialog {
             let mut open = true;
             egui::Window::new("Record the live session")
@@ -125,6 +139,7 @@ impl WorkstationApp {
                     ui.horizontal(|ui| {
                         ui.label("file");
                         ui.add(egui::TextEdit::singleline(path).desired_width(320.0));
+                        browse = ui.button("Browse…").clicked();
                     });
                     let valid = path.trim().ends_with(".mcap");
                     if ui
@@ -141,6 +156,33 @@ impl WorkstationApp {
         if let Some(path) = start {
             self.record_dialog = None;
             self.record(Some(path));
+        }
+        if browse {
+            self.pick_record_path();
+        }
+    }
+
+    /// The system's save dialog for the recording, on its own thread (it must not hold the
+    /// frame); the path it gives replaces the dialog's.
+    fn pick_record_path(&mut self) {
+        let name = self.record_dialog.clone().unwrap_or_default();
+        let (tx, rx) = std::sync::mpsc::channel();
+        let spawned = std::thread::Builder::new()
+            .name("sitescan save dialog".into())
+            .spawn(move || {
+                let picked = rfd::FileDialog::new()
+                    .set_title("Record the live session to")
+                    .set_file_name(name)
+                    .add_filter("MCAP", &["mcap"])
+                    .save_file();
+                let _ = tx.send(picked);
+            });
+        match spawned {
+            Ok(_) => self.record_pick = Some(rx),
+            Err(e) => self
+                .view
+                .log
+                .push_back(format!("cannot open the save dialog: {e}")),
         }
     }
 }

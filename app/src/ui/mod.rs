@@ -94,6 +94,8 @@ pub struct WorkstationApp {
     connect_dialog: Option<ConnectDialog>,
     /// The File > Record dialog (the MCAP path), while open.
     record_dialog: Option<String>,
+    /// The record dialog's "Browse…" answer, while the system's dialog is open.
+    record_pick: Option<std::sync::mpsc::Receiver<Option<PathBuf>>>,
     /// Whether the source is a link (recording is offered then).
     is_link: bool,
     /// The file dialog's answer, while it is open.
@@ -178,6 +180,7 @@ impl WorkstationApp {
             persist,
             connect_dialog: None,
             record_dialog: None,
+            record_pick: None,
             is_link: false,
             file_pick: None,
             open_error: None,
