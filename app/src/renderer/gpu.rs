@@ -491,6 +491,7 @@ impl egui_wgpu::CallbackTrait for SceneCallback {
         if frame.size_px[0] == 0 || frame.size_px[1] == 0 {
             return Vec::new();
         }
+        let started = std::time::Instant::now();
         if let Ok(store) = frame.points.read() {
             scene.sync_points(device, queue, &store);
         }
@@ -498,6 +499,9 @@ impl egui_wgpu::CallbackTrait for SceneCallback {
         scene.sync_camera(queue, frame);
         scene.ensure_target(device, frame.size_px);
         scene.draw(egui_encoder, frame);
+        scene
+            .counter
+            .add_prepare(started.elapsed().as_nanos() as u64);
         Vec::new()
     }
 

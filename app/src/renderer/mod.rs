@@ -143,6 +143,9 @@ pub struct UploadCounter {
     points: AtomicU64,
     lines: AtomicU64,
     uniforms: AtomicU64,
+    /// CPU time of the 3D view's `prepare` (uploads and command encoding, not the raster).
+    prepare_ns: AtomicU64,
+    prepares: AtomicU64,
 }
 
 impl UploadCounter {
@@ -163,6 +166,19 @@ impl UploadCounter {
     /// Camera uniform bytes uploaded so far.
     pub fn uniform_bytes(&self) -> u64 {
         self.uniforms.load(Ordering::Relaxed)
+    }
+
+    /// How many times the 3D view was prepared, and the CPU time it took in all (ns).
+    pub fn prepare_time(&self) -> (u64, u64) {
+        (
+            self.prepares.load(Ordering::Relaxed),
+            self.prepare_ns.load(Ordering::Relaxed),
+        )
+    }
+
+    fn add_prepare(&self, ns: u64) {
+        self.prepares.fetch_add(1, Ordering::Relaxed);
+        self.prepare_ns.fetch_add(ns, Ordering::Relaxed);
     }
 
     fn add_points(&self, n: u64) {

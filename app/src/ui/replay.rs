@@ -544,8 +544,17 @@ impl ReplayFeed {
     }
 }
 
-/// The first region of interest the robot's state messages name, if any.
+/// The first region of interest the robot's state messages name, if any (only files with a
+/// state topic are looked through: the filtered stream would read a whole file for nothing).
 fn first_roi(recording: &Recording) -> Option<MissionRoi> {
+    let has_state = recording
+        .catalog()
+        .channels
+        .iter()
+        .any(|c| c.topic == STATE_TOPIC);
+    if !has_state {
+        return None;
+    }
     for item in recording.raw_messages_on(&[STATE_TOPIC]).take(50) {
         let raw = item.ok()?;
         let v: Value = serde_json::from_slice(&raw.data).ok()?;
