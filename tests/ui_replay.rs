@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use eframe::egui;
 use eframe::egui_wgpu::RendererOptions;
 use egui_kittest::Harness;
-use egui_kittest::kittest::Queryable;
+use egui_kittest::kittest::{NodeT, Queryable};
 use egui_kittest::wgpu::{WgpuTestRenderer, create_render_state, default_wgpu_setup};
 use sitescan_workstation::ui::WorkstationApp;
 use sitescan_workstation::ui::live::{LiveSource, SiteChoice};
@@ -102,6 +102,14 @@ fn a_recorded_mission_reads_then_scrubs_and_plays_on_the_timeline() {
     assert!(h.state().view.bev.is_some());
     let trajectory_end = h.state().view.trajectory.len();
     h.get_by_label("play");
+    // Nothing to command in a recording: the decisions and plan controls are greyed out.
+    let id = h.state().view.scaffolds[0].scaffold.id;
+    assert!(
+        h.get_by_label(&format!("reject #{id}"))
+            .accesskit_node()
+            .is_disabled()
+    );
+    assert!(h.get_by_label("replan (R)").accesskit_node().is_disabled());
 
     // Back to 2 s: a smaller map, fewer samples, no later ones.
     h.state_mut().seek_timeline(2.0);

@@ -37,7 +37,12 @@ impl PlanPanel {
             };
             ui.label(RichText::new(state_name(&view.state)).strong().color(color));
         });
+        // A recording has no robot to command: the controls show, greyed out, and say why.
+        let live = view.replay.is_none();
         ui.horizontal_wrapped(|ui| {
+            if !live {
+                ui.disable();
+            }
             if ui.button("replan (R)").clicked() {
                 shared.outbox.push(Action::Replan);
             }

@@ -237,12 +237,14 @@ impl ScaffoldPanel {
                         row.col(|ui| {
                             // The registry's legal moves: approve from detected; reject from
                             // anything but rejected (final).
-                            ui.add_enabled_ui(s.status == Status::Detected, |ui| {
+                            // A recording has no robot to decide for: greyed out.
+                            let live = view.replay.is_none();
+                            ui.add_enabled_ui(live && s.status == Status::Detected, |ui| {
                                 if ui.small_button(format!("approve #{}", s.id)).clicked() {
                                     shared.outbox.push(Action::Approve { scaffold: s.id });
                                 }
                             });
-                            ui.add_enabled_ui(s.status != Status::Rejected, |ui| {
+                            ui.add_enabled_ui(live && s.status != Status::Rejected, |ui| {
                                 if ui.small_button(format!("reject #{}", s.id)).clicked() {
                                     shared.outbox.push(Action::Reject { scaffold: s.id });
                                 }
