@@ -21,6 +21,7 @@ mod sim_recording;
 mod slam2d;
 mod ui_link;
 mod ui_replay;
+mod ui_support;
 mod ui_workstation;
 mod writer_roundtrip;
 mod yolo_peers;

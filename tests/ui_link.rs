@@ -5,62 +5,17 @@
 //!
 //! The robot runs in real time, so the test waits on what the window shows, bounded in time.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use eframe::egui;
-use eframe::egui_wgpu::RendererOptions;
-use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use egui_kittest::wgpu::{WgpuTestRenderer, create_render_state, default_wgpu_setup};
 use sitescan_core::mission::MissionState;
 use sitescan_core::scaffold::Status;
 use sitescan_workstation::link::LinkState;
 use sitescan_workstation::ui::WorkstationApp;
-use sitescan_workstation::ui::live::{LiveSource, SiteChoice};
 
 use crate::common;
 use crate::link_support::{sitescan, start_robot, start_robot_on};
-
-fn harness() -> Harness<'static, WorkstationApp> {
-    let render_state = create_render_state(default_wgpu_setup(), RendererOptions::PREDICTABLE);
-    // The window opens on the demo site, held; the test connects it to the robot.
-    let source = LiveSource::stepped(SiteChoice::Demo).expect("the demo site starts");
-    let ctx = egui::Context::default();
-    let app = WorkstationApp::headless(&ctx, Some(&render_state), source, "demo".into());
-    Harness::builder()
-        .with_size([1500.0, 950.0])
-        .with_context_setup(move |c| c.set_theme(egui::Theme::Dark))
-        .renderer(WgpuTestRenderer::from_render_state(render_state))
-        .build_ui_state(|ui, app: &mut WorkstationApp| app.frame_ui(ui), app)
-}
-
-/// Runs frames (the feed thread fills the view in real time) until `done` holds.
-fn wait_for(
-    h: &mut Harness<'static, WorkstationApp>,
-    limit: Duration,
-    what: &str,
-    done: impl Fn(&WorkstationApp) -> bool,
-) {
-    let end = Instant::now() + limit;
-    while Instant::now() < end {
-        h.run_steps(1);
-        if done(h.state()) {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    let app = h.state();
-    panic!(
-        "not seen within {limit:?}: {what}; link {:?}, state {:?}, {} map points, log {:#?}",
-        app.view
-            .link
-            .as_ref()
-            .map(|l| (&l.stats.state, &l.stats.last_error)),
-        app.view.state,
-        app.view.map_points,
-        app.view.log
-    );
-}
+use crate::ui_support::{harness, wait_for};
 
 fn link_state(app: &WorkstationApp) -> Option<LinkState> {
     app.view.link.as_ref().map(|l| l.stats.state.clone())
@@ -70,7 +25,7 @@ fn link_state(app: &WorkstationApp) -> Option<LinkState> {
 fn the_window_connects_to_a_robot_approves_records_and_survives_its_death() {
     let (mut robot, port) = start_robot(&[]);
     let url = format!("ws://127.0.0.1:{port}");
-    let mut h = harness();
+    let mut h = harness("demo");
     h.run_steps(2);
 
     // File > Connect to robot… opens the dialog; its Connect button switches the source.

@@ -1,59 +1,19 @@
 //! Post-mission review in the window, as an inspector does it: a recording opens (here the way a
 //! dropped file or File > Open does), reads with a progress bar while the window stays live, and
 //! the timeline then shows the mission at any time: scrubbing back shows the smaller map, the
-//! earlier trajectory and scaffolds; play moves the cursor. A file that is not a recording, or
-//! one with nothing to show, is refused with its name, and the previous view stays.
+//! earlier trajectory and scaffolds; play moves the cursor. A file that is not a recording is
+//! refused with its name, and the previous view stays.
 
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use eframe::egui;
-use eframe::egui_wgpu::RendererOptions;
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
-use egui_kittest::wgpu::{WgpuTestRenderer, create_render_state, default_wgpu_setup};
 use sitescan_workstation::ui::WorkstationApp;
-use sitescan_workstation::ui::live::{LiveSource, SiteChoice};
 
 use crate::common;
 use crate::link_support::sitescan;
-
-fn harness() -> Harness<'static, WorkstationApp> {
-    let render_state = create_render_state(default_wgpu_setup(), RendererOptions::PREDICTABLE);
-    let source = LiveSource::stepped(SiteChoice::Demo).expect("the demo site starts");
-    let ctx = egui::Context::default();
-    let app = WorkstationApp::headless(&ctx, Some(&render_state), source, "demo".into());
-    Harness::builder()
-        .with_size([1500.0, 950.0])
-        .with_context_setup(move |c| c.set_theme(egui::Theme::Dark))
-        .renderer(WgpuTestRenderer::from_render_state(render_state))
-        .build_ui_state(|ui, app: &mut WorkstationApp| app.frame_ui(ui), app)
-}
-
-fn wait_for(
-    h: &mut Harness<'static, WorkstationApp>,
-    limit: Duration,
-    what: &str,
-    done: impl Fn(&WorkstationApp) -> bool,
-) {
-    let end = Instant::now() + limit;
-    while Instant::now() < end {
-        h.run_steps(1);
-        if done(h.state()) {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    panic!(
-        "not seen within {limit:?}: {what}; replay {:?}, log {:#?}",
-        h.state()
-            .view
-            .replay
-            .as_ref()
-            .map(|r| (r.read_s, r.cursor_s, r.done_reading)),
-        h.state().view.log
-    );
-}
+use crate::ui_support::{harness, wait_for};
 
 /// A 12 s mission on the demo site, recorded with the mission's own topics.
 fn mission_recording(dir: &Path) -> PathBuf {
@@ -81,7 +41,7 @@ fn open(h: &mut Harness<'static, WorkstationApp>, path: &Path) {
 fn a_recorded_mission_reads_then_scrubs_and_plays_on_the_timeline() {
     let dir = common::scratch_dir("ui_replay");
     let file = mission_recording(&dir);
-    let mut h = harness();
+    let mut h = harness("demo");
     h.run_steps(2);
     open(&mut h, &file);
     h.get_by_label(&format!("source: recording {}", file.display()));
@@ -156,7 +116,7 @@ fn a_file_that_is_not_a_recording_is_refused_with_its_name_and_the_view_stays() 
     let dir = common::scratch_dir("ui_replay_bad");
     let bad = dir.join("notes.mcap");
     std::fs::write(&bad, b"not a recording at all").expect("write");
-    let mut h = harness();
+    let mut h = harness("demo");
     h.state_mut().step_source(3);
     h.run_steps(2);
     let before = h.state().view.updates;
@@ -179,7 +139,7 @@ fn a_file_that_is_not_a_recording_is_refused_with_its_name_and_the_view_stays() 
 fn a_real_recording_with_odometry_only_shows_the_trajectory() {
     // The Husky recording (ROS 2 MCAP): wheel odometry, IMU and GPS, no clouds.
     let file = common::shared_data("husky-imu-odom/test1_ros2.mcap");
-    let mut h = harness();
+    let mut h = harness("demo");
     open(&mut h, &file);
     wait_for(&mut h, Duration::from_secs(60), "reading done", |a| {
         a.view.replay.as_ref().is_some_and(|r| r.done_reading)

@@ -414,15 +414,7 @@ fn serve_client(shared: &Arc<Shared>, stream: TcpStream, peer: SocketAddr) {
         None,
         Message::text(ServerMessage::ServerInfo(shared.info.clone()).to_json()),
     );
-    handle.send(
-        None,
-        Message::text(
-            ServerMessage::Advertise {
-                channels: shared.channels.clone(),
-            }
-            .to_json(),
-        ),
-    );
+    handle.send(None, advertise(shared));
     if let Ok(mut clients) = shared.clients.lock() {
         clients.push(handle.clone());
     }
@@ -442,6 +434,16 @@ fn serve_client(shared: &Arc<Shared>, stream: TcpStream, peer: SocketAddr) {
     let _ = shared
         .events
         .send(ServerEvent::Disconnected { client: id, reason });
+}
+
+/// The advertise of every channel the server serves.
+fn advertise(shared: &Shared) -> Message {
+    Message::text(
+        ServerMessage::Advertise {
+            channels: shared.channels.clone(),
+        }
+        .to_json(),
+    )
 }
 
 /// When a client that has not subscribed to anything gets the advertise again (see
@@ -473,15 +475,7 @@ fn client_loop(shared: &Shared, handle: &ClientHandle, ws: &mut WebSocket<TcpStr
                 .map(|o| o.subscriptions.is_empty())
                 .unwrap_or(false);
             if unsubscribed && !shared.channels.is_empty() {
-                handle.send(
-                    None,
-                    Message::text(
-                        ServerMessage::Advertise {
-                            channels: shared.channels.clone(),
-                        }
-                        .to_json(),
-                    ),
-                );
+                handle.send(None, advertise(shared));
             }
         }
         // 1. Read everything that arrived: teleop and commands never wait behind our writes.

@@ -21,10 +21,10 @@ use sitescan_core::link::topics::{PLAN_TOPIC, ROBOT_COMMAND_TOPIC, SCAFFOLDS_TOP
 use sitescan_core::map::VoxelMap;
 use sitescan_core::mission::{Action, MissionConfig, MissionRoi, MissionState, OperatorCommand};
 use sitescan_core::plan::Viewpoint;
-use sitescan_core::scaffold::{Scaffold, scan_distance_m};
+use sitescan_core::scaffold::Scaffold;
 use sitescan_core::types::{PointCloud, Pose2, RobotCommand, pose2_from_pose3};
 
-use super::live::{BevFrame, Control, ScaffoldRow, Update, state_name};
+use super::live::{BevFrame, Control, ScaffoldRow, Update, map_points_since, state_name};
 use crate::link::{ClientOptions, LinkClient, LinkEvent, LinkMessage, LinkStats, Payload};
 
 /// Updates go to the UI this often (the panels redraw at most this fast from a link).
@@ -240,14 +240,8 @@ impl LinkFeed {
             }
             SCAFFOLDS_TOPIC => {
                 if let Some(scaffolds) = parse::<Vec<Scaffold>>(v.get("scaffolds")) {
-                    let distance = &self.mission.scan_points.distance;
-                    self.scaffolds = scaffolds
-                        .into_iter()
-                        .map(|scaffold| ScaffoldRow {
-                            scan_distance_m: scan_distance_m(scaffold.height_m, distance).ok(),
-                            scaffold,
-                        })
-                        .collect();
+                    self.scaffolds =
+                        ScaffoldRow::rows(scaffolds, &self.mission.scan_points.distance);
                 }
             }
             ROBOT_COMMAND_TOPIC => {
@@ -317,12 +311,7 @@ impl LinkFeed {
         let mut new_points = Vec::new();
         let (mut map_points, mut map_version, mut bev_frame) = (0, 0, None);
         if let Some((map, bev)) = &self.map {
-            new_points.reserve(map.len().saturating_sub(self.sent_points));
-            for i in self.sent_points..map.len() {
-                if let (Some(p), Some(intensity)) = (map.point_in_map(i), map.max_intensity(i)) {
-                    new_points.push([p[0], p[1], p[2], intensity]);
-                }
-            }
+            new_points = map_points_since(map, self.sent_points);
             self.sent_points = map.len();
             map_points = map.len();
             map_version = map.version();
@@ -371,7 +360,9 @@ impl LinkFeed {
     }
 }
 
-fn parse<T: serde::de::DeserializeOwned>(v: Option<&Value>) -> Option<T> {
+/// A field of a robot's JSON message as `T`; None when it is missing or does not parse (a
+/// later message may carry it).
+pub fn parse<T: serde::de::DeserializeOwned>(v: Option<&Value>) -> Option<T> {
     v.and_then(|v| serde_json::from_value(v.clone()).ok())
 }
 

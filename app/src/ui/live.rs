@@ -15,9 +15,10 @@ use rayon::prelude::*;
 use sitescan_core::bev::{BevGrid, BevScale, Image8};
 use sitescan_core::detect::Detection;
 use sitescan_core::detect::geometric::GeometricDetector;
+use sitescan_core::map::VoxelMap;
 use sitescan_core::mission::{Action, Event, MissionState, OperatorCommand};
 use sitescan_core::plan::Viewpoint;
-use sitescan_core::scaffold::{Scaffold, scan_distance_m};
+use sitescan_core::scaffold::{Scaffold, ScanDistanceParams, scan_distance_m};
 use sitescan_core::sim::lidar::ColumnBlock;
 use sitescan_core::sim::{ColumnRunner, Site};
 use sitescan_core::types::{Pose2, RobotCommand};
@@ -109,6 +110,33 @@ pub struct ScaffoldRow {
     pub scaffold: Scaffold,
     /// Seed 0, Eq. 1 for its height (None when the height is not usable).
     pub scan_distance_m: Option<f64>,
+}
+
+impl ScaffoldRow {
+    /// The table's rows of these scaffolds, each with its scan distance.
+    pub fn rows(
+        scaffolds: impl IntoIterator<Item = Scaffold>,
+        distance: &ScanDistanceParams,
+    ) -> Vec<ScaffoldRow> {
+        scaffolds
+            .into_iter()
+            .map(|scaffold| ScaffoldRow {
+                scan_distance_m: scan_distance_m(scaffold.height_m, distance).ok(),
+                scaffold,
+            })
+            .collect()
+    }
+}
+
+/// The map's points from index `from` on (x, y, z, intensity), as the GPU takes them: what a
+/// source sends the view since its last update.
+pub fn map_points_since(map: &VoxelMap, from: usize) -> Vec<GpuPoint> {
+    (from..map.len())
+        .filter_map(|i| {
+            let (p, intensity) = (map.point_in_map(i)?, map.max_intensity(i)?);
+            Some([p[0], p[1], p[2], intensity])
+        })
+        .collect()
 }
 
 /// The BEV composite (R height, G density, B intensity) and where it lies.
@@ -220,12 +248,7 @@ impl<'a> Driver<'a> {
         events.extend(step.events);
 
         let map = mission.map();
-        let mut new_points = Vec::with_capacity(map.len().saturating_sub(self.sent_points));
-        for i in self.sent_points..map.len() {
-            if let (Some(p), Some(intensity)) = (map.point_in_map(i), map.max_intensity(i)) {
-                new_points.push([p[0], p[1], p[2], intensity]);
-            }
-        }
+        let new_points = map_points_since(map, self.sent_points);
         self.sent_points = map.len();
 
         let bev = mission.bev();
@@ -279,15 +302,7 @@ impl<'a> Driver<'a> {
             }
         }
         let distance = &mission.config().scan_points.distance;
-        let scaffolds = mission
-            .registry()
-            .scaffolds()
-            .iter()
-            .map(|s| ScaffoldRow {
-                scaffold: *s,
-                scan_distance_m: scan_distance_m(s.height_m, distance).ok(),
-            })
-            .collect();
+        let scaffolds = ScaffoldRow::rows(mission.registry().scaffolds().iter().copied(), distance);
         let state = mission.state();
         let goal = match state {
             MissionState::GoingToGoal { x_m, y_m } => Some(Point2::new(x_m, y_m)),

@@ -25,10 +25,11 @@ use sitescan_core::mission::{
     Event, Mission, MissionConfig, MissionRoi, MissionState, SensorMessage,
 };
 use sitescan_core::plan::Viewpoint;
-use sitescan_core::scaffold::{Scaffold, scan_distance_m};
+use sitescan_core::scaffold::Scaffold;
 use sitescan_core::types::{Pose2, Time, pose2_from_pose3};
 
-use super::live::{BevFrame, Control, ScaffoldRow, Update, state_name};
+use super::link_feed::parse;
+use super::live::{BevFrame, Control, ScaffoldRow, Update, map_points_since, state_name};
 use super::view::Sample;
 
 /// A snapshot of the panels is kept this often (recording time).
@@ -444,12 +445,7 @@ impl ReplayFeed {
         let snap = &self.snapshots[k];
         // Every point of the map goes to the GPU once; the cursor picks how many are drawn.
         let map = self.mission.map();
-        let mut new_points = Vec::with_capacity(map.len().saturating_sub(self.sent_points));
-        for i in self.sent_points..map.len() {
-            if let (Some(p), Some(intensity)) = (map.point_in_map(i), map.max_intensity(i)) {
-                new_points.push([p[0], p[1], p[2], intensity]);
-            }
-        }
+        let new_points = map_points_since(map, self.sent_points);
         self.sent_points = map.len();
         let at = |v: &[(f64, usize)]| v.partition_point(|(t, _)| *t <= self.cursor_s);
         let visible_points = match at(&self.map_sizes) {
@@ -576,17 +572,7 @@ fn first_pose(recording: &Recording) -> Option<Pose2> {
 }
 
 fn rows(list: Vec<Scaffold>) -> Vec<ScaffoldRow> {
-    let distance = MissionConfig::default().scan_points.distance;
-    list.into_iter()
-        .map(|scaffold| ScaffoldRow {
-            scan_distance_m: scan_distance_m(scaffold.height_m, &distance).ok(),
-            scaffold,
-        })
-        .collect()
-}
-
-fn parse<T: serde::de::DeserializeOwned>(v: Option<&Value>) -> Option<T> {
-    v.and_then(|v| serde_json::from_value(v.clone()).ok())
+    ScaffoldRow::rows(list, &MissionConfig::default().scan_points.distance)
 }
 
 /// The poses as a line: a point whenever the robot moved 0.1 m.
