@@ -1,7 +1,9 @@
 //! Simulator speed: simulated seconds per wall second of the OS1-128 robot dog walking its
 //! survey route on site 0, on one thread and on all cores, and rays per second of the sweeps.
 //!
-//! `cargo bench -p sitescan-core --bench sim -- [SECONDS]` (default 30 simulated seconds).
+//! `cargo bench -p sitescan-core --bench sim -- [SECONDS] [sensor|whole]` (default 30 simulated
+//! seconds; `sensor`: the sensor alone, `whole`: the whole simulation on one thread, each alone
+//! for a profiler).
 //! Also the OS1-128 sensor model alone: sweeps from poses along the same route, one thread.
 //! Times are wall time and, for one thread, the thread's CPU time (which a busy machine
 //! disturbs less). Results go to BENCHMARKS.md by hand, with the machine.
@@ -193,6 +195,11 @@ fn main() {
     let seconds: f64 = args.first().and_then(|s| s.parse().ok()).unwrap_or(30.0);
     let site = Site::generate(0, &SiteConfig::default());
     let sweeps = (seconds * 10.0).round().max(1.0) as usize;
+    let only = |part: &str| args.iter().skip(1).all(|a| a == part);
+    if !only("sensor") {
+        whole_simulation(&site, seconds, only("whole"));
+        return;
+    }
     let (wall_s, cpu_s, returns) = sensor_alone(&site, sweeps);
     let rays = (sweeps * 128 * 1024) as f64;
     let per = |s: f64| {
@@ -208,6 +215,9 @@ fn main() {
         cpu_s.map_or("unknown".to_string(), |c| format!("{c:.2} s: {}", per(c))),
         100.0 * returns as f64 / rays
     );
+    if args.len() > 1 {
+        return; // `-- SECONDS sensor`: the sensor alone (for a profiler)
+    }
     let (per_ray_s, per_column_s) = casting_alone(&site, sweeps);
     println!(
         "casting alone, 1 thread, CPU time: one ray at a time {}; one column at a time {} ({:.2}x)",
@@ -215,11 +225,18 @@ fn main() {
         per(per_column_s),
         per_ray_s / per_column_s.max(1e-9)
     );
-    for (name, runner, threads) in [
+    whole_simulation(&site, seconds, false);
+}
+
+/// The whole simulation on one thread and, unless `one_thread_only`, on all cores.
+fn whole_simulation(site: &Site, seconds: f64, one_thread_only: bool) {
+    let runners = [
         ("1 thread", &Sequential as &dyn ColumnRunner, 1),
         ("all cores", &Parallel, rayon::current_num_threads()),
-    ] {
-        let (wall_s, cpu_s, sweeps, returns) = run(&site, seconds, runner);
+    ];
+    let count = if one_thread_only { 1 } else { runners.len() };
+    for &(name, runner, threads) in &runners[..count] {
+        let (wall_s, cpu_s, sweeps, returns) = run(site, seconds, runner);
         let rays = sweeps * 128 * 1024;
         let cpu = match cpu_s.filter(|_| threads == 1) {
             Some(cpu_s) => format!(

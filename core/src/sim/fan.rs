@@ -23,6 +23,10 @@ use super::shapes::Shape;
 use super::world::{GROUND_OBJECT_ID, World};
 use super::{Material, RayCaster, RayHit};
 
+mod in_plane;
+
+use in_plane::InPlane;
+
 /// The beams of one fan: rays from `origin` in directions `cos * horizontal + sin * up`.
 #[derive(Debug, Clone, Copy)]
 pub struct Fan<'a> {
@@ -53,12 +57,15 @@ const BOX_EDGES: [(usize, usize); 12] = [
     (3, 7),
 ];
 
-/// The least and greatest slope `b / a` of points in the plane, and whether one had `a <= 0`.
+/// The least and greatest slope `b / a` of points in the plane, whether one had `a <= 0`, and
+/// the greatest `a`.
 #[derive(Debug, Clone, Copy)]
 struct SlopeRange {
     lo: f64,
     hi: f64,
     behind: bool,
+    /// The greatest `a` of the points added.
+    max_a: f64,
 }
 
 impl SlopeRange {
@@ -66,10 +73,12 @@ impl SlopeRange {
         lo: f64::INFINITY,
         hi: f64::NEG_INFINITY,
         behind: false,
+        max_a: f64::NEG_INFINITY,
     };
 
     #[inline]
     fn add(&mut self, a: f64, b: f64) {
+        self.max_a = self.max_a.max(a);
         if a <= 1e-9 {
             self.behind = true;
         } else {
@@ -94,6 +103,8 @@ struct Candidate {
 #[derive(Debug, Default, Clone)]
 pub struct FanScratch {
     dirs: Vec<Vector3<f64>>,
+    /// The beams `order`, `slopes` and `rank` were worked out for.
+    beams: Vec<(f64, f64)>,
     /// Beams by rising angle, their slopes in that order, and each beam's rank.
     order: Vec<u32>,
     slopes: Vec<f64>,
@@ -101,10 +112,14 @@ pub struct FanScratch {
     /// Per beam, its first ground hit from the origin (distance and normal).
     ground: Vec<Option<(f64, Vector3<f64>)>>,
     candidates: Vec<Candidate>,
+    /// Per candidate, its primitive in the fan's plane coordinates.
+    in_plane: Vec<InPlane>,
     /// `items[offsets[r]..offsets[r + 1]]`: candidates (indices) of the beam of rank `r`, nearest
     /// first.
     offsets: Vec<u32>,
     items: Vec<u32>,
+    /// Where the next item of each rank goes while `items` is filled.
+    fill: Vec<u32>,
 }
 
 impl FanScratch {
@@ -113,19 +128,30 @@ impl FanScratch {
         self.dirs[beam]
     }
 
-    /// Directions, and the beams sorted by rising angle: what every caster needs.
+    /// Directions, and the beams sorted by rising angle: what every caster needs. The order
+    /// depends only on the beams' angles, so it is kept while the fans keep the same beams (a
+    /// LiDAR's columns).
     pub fn set_directions(&mut self, fan: &Fan<'_>) {
-        let n = fan.beams.len();
         self.dirs.clear();
         self.dirs.extend(
             fan.beams
                 .iter()
                 .map(|&(c, s)| fan.horizontal * c + fan.up * s),
         );
+        if self.beams.as_slice() != fan.beams {
+            self.beams.clear();
+            self.beams.extend_from_slice(fan.beams);
+            self.set_order();
+        }
+    }
+
+    /// Slopes, the order by rising slope and each beam's rank, for `self.beams`.
+    fn set_order(&mut self) {
+        let n = self.beams.len();
         // Slopes in beam order first, then the order by rising slope (an OS1 column comes
         // top ring first: reversed, no sort needed).
         self.slopes.clear();
-        self.slopes.extend(fan.beams.iter().map(|&(c, s)| s / c));
+        self.slopes.extend(self.beams.iter().map(|&(c, s)| s / c));
         self.order.clear();
         self.order.extend(0..n as u32);
         let rising = self.slopes.windows(2).all(|w| w[0] <= w[1]);
@@ -172,6 +198,12 @@ impl World {
                 0.0
             };
             let dir = scratch.dirs[beam];
+            if t_min >= fan.max_range_m {
+                // Clear to the end of the beam (above one that met nothing, and steeper).
+                clear_m = fan.max_range_m * cos;
+                scratch.ground[beam] = None;
+                continue;
+            }
             let hit = match ground.ray_hit_soon(&fan.origin, &dir, t_min, fan.max_range_m) {
                 Ok(hit) => Some(hit),
                 Err(t_resume) => {
@@ -196,7 +228,10 @@ impl World {
         self.bvh().visit_plane(&o, &normal, &h, max_range_m, |p| {
             let b = &bounds[p as usize];
             let (c, e) = (b.center() - o, (b.max - b.min) * 0.5);
-            if normal.dot(&c).abs() > normal.abs().dot(&e) + 1e-9 {
+            // Off the plane, or wholly behind the origin (`a < 0`: no beam goes there).
+            if normal.dot(&c).abs() > normal.abs().dot(&e) + 1e-9
+                || h.dot(&c) + h.abs().dot(&e) < -1e-9
+            {
                 return;
             }
             let gap = (c.abs() - e).map(|g| g.max(0.0));
@@ -204,7 +239,7 @@ impl World {
             if near_m > max_range_m {
                 return;
             }
-            let Some(SlopeRange { lo, hi, behind }) =
+            let Some(SlopeRange { lo, hi, behind, .. }) =
                 slope_range(&primitives[p as usize].shape, &o, &h, &u, &normal)
             else {
                 return;
@@ -228,11 +263,18 @@ impl World {
                 });
             }
         });
-        candidates.sort_by(|x, y| {
+        // (distance, primitive) is a total order: an unstable sort gives the one answer.
+        candidates.sort_unstable_by(|x, y| {
             x.near_m
                 .total_cmp(&y.near_m)
                 .then(x.primitive.cmp(&y.primitive))
         });
+        scratch.in_plane.clear();
+        scratch.in_plane.extend(
+            candidates
+                .iter()
+                .map(|c| InPlane::new(&primitives[c.primitive as usize].shape, &o, &h, &u)),
+        );
         // Counting sort into per-rank lists; each list keeps the nearest-first order.
         let ranks = slopes.len();
         scratch.offsets.clear();
@@ -247,10 +289,11 @@ impl World {
         }
         scratch.items.clear();
         scratch.items.resize(scratch.offsets[ranks] as usize, 0);
-        let mut fill: Vec<u32> = scratch.offsets[..ranks].to_vec();
+        scratch.fill.clear();
+        scratch.fill.extend_from_slice(&scratch.offsets[..ranks]);
         for (i, c) in candidates.iter().enumerate() {
             for r in c.first..c.end {
-                let slot = &mut fill[r as usize];
+                let slot = &mut scratch.fill[r as usize];
                 scratch.items[*slot as usize] = i as u32;
                 *slot += 1;
             }
@@ -283,35 +326,62 @@ impl World {
             .map(|(t, n)| (t - start_m, n))
             .filter(|&(t, _)| t < range_m);
         let mut best_t = ground.map_or(range_m, |(t, _)| t);
-        let mut best: Option<(u32, Vector3<f64>)> = None;
         let rank = scratch.rank[beam] as usize;
         let (from, to) = (
             scratch.offsets[rank] as usize,
             scratch.offsets[rank + 1] as usize,
         );
         let primitives = self.primitives();
-        for &i in &scratch.items[from..to] {
-            let c = &scratch.candidates[i as usize];
-            if c.near_m - start_m >= best_t {
-                break;
+        if start_m == 0.0 {
+            // From the fan's origin: the tests worked out for this fan.
+            let (cos, sin) = fan.beams[beam];
+            let mut best: Option<(usize, in_plane::Surface)> = None;
+            for &i in &scratch.items[from..to] {
+                let i = i as usize;
+                if scratch.candidates[i].near_m >= best_t {
+                    break;
+                }
+                if let Some((t, surface)) = scratch.in_plane[i].hit(cos, sin, best_t)
+                    && t < best_t
+                {
+                    best_t = t;
+                    best = Some((i, surface));
+                }
             }
-            if let Some((t, n)) = primitives[c.primitive as usize]
-                .shape
-                .ray_hit(&start, &dir, best_t)
-                && t < best_t
-            {
-                best_t = t;
-                best = Some((c.primitive, n));
+            if let Some((i, surface)) = best {
+                let prim = &primitives[scratch.candidates[i].primitive as usize];
+                return Some(RayHit {
+                    distance_m: best_t,
+                    normal: InPlane::normal(&prim.shape, &fan.origin, &dir, best_t, surface),
+                    object_id: prim.object_id,
+                    material: prim.material,
+                });
             }
-        }
-        if let Some((p, normal)) = best {
-            let prim = &primitives[p as usize];
-            return Some(RayHit {
-                distance_m: best_t,
-                normal,
-                object_id: prim.object_id,
-                material: prim.material,
-            });
+        } else {
+            let mut best: Option<(u32, Vector3<f64>)> = None;
+            for &i in &scratch.items[from..to] {
+                let c = &scratch.candidates[i as usize];
+                if c.near_m - start_m >= best_t {
+                    break;
+                }
+                if let Some((t, n)) = primitives[c.primitive as usize]
+                    .shape
+                    .ray_hit(&start, &dir, best_t)
+                    && t < best_t
+                {
+                    best_t = t;
+                    best = Some((c.primitive, n));
+                }
+            }
+            if let Some((p, normal)) = best {
+                let prim = &primitives[p as usize];
+                return Some(RayHit {
+                    distance_m: best_t,
+                    normal,
+                    object_id: prim.object_id,
+                    material: prim.material,
+                });
+            }
         }
         ground.map(|(t, n)| RayHit {
             distance_m: t,
@@ -358,7 +428,7 @@ fn slope_range(
                 (h.dot(&ends[0]), u.dot(&ends[0])),
                 (h.dot(&ends[1]), u.dot(&ends[1])),
             );
-            Some(discs_slope_range(&[pa, pb], r * (1.0 + 1e-9) + 1e-9))
+            discs_slope_range(&[pa, pb], r * (1.0 + 1e-9) + 1e-9)
         }
         Shape::Sphere { center, radius_m } => {
             let v = center - o;
@@ -366,70 +436,80 @@ fn slope_range(
                 return None;
             }
             let pa = (h.dot(&v), u.dot(&v));
-            Some(discs_slope_range(&[pa, pa], radius_m * (1.0 + 1e-9) + 1e-9))
+            discs_slope_range(&[pa, pa], radius_m * (1.0 + 1e-9) + 1e-9)
         }
         Shape::Cuboid {
             center,
             rotation,
             half_m,
         } => {
-            let corners: [Vector3<f64>; 8] = std::array::from_fn(|k| {
-                let sign = |bit: usize| if k >> bit & 1 == 0 { -1.0 } else { 1.0 };
-                center - o
-                    + rotation
-                        * Vector3::new(sign(0) * half_m.x, sign(1) * half_m.y, sign(2) * half_m.z)
+            // Each corner is c0 +- e0 +- e1 +- e2 (the half axes): its distance from the plane
+            // and its plane coordinates are the same sums of four dot products each.
+            let c0 = center - o;
+            let axes: [Vector3<f64>; 3] =
+                std::array::from_fn(|k| rotation.column(k).into_owned() * half_m[k]);
+            let dots = |v: &Vector3<f64>| [normal.dot(v), h.dot(v), u.dot(v)];
+            let (base, along) = (dots(&c0), axes.map(|e| dots(&e)));
+            let corners: [[f64; 3]; 8] = std::array::from_fn(|k| {
+                std::array::from_fn(|q| {
+                    (0..3).fold(base[q], |sum, axis| {
+                        let e = along[axis][q];
+                        if k >> axis & 1 == 0 { sum - e } else { sum + e }
+                    })
+                })
             });
-            polygon_slope_range(&corners, h, u, normal)
+            let reach_m = c0.norm() + axes.iter().map(|e| e.norm()).sum::<f64>();
+            polygon_slope_range(&corners, reach_m)
         }
     }
 }
 
-/// Slopes of the convex polygon where a box (corners relative to the origin, bit k of the
-/// index = max along box axis k) crosses the plane; `None` when it does not.
-fn polygon_slope_range(
-    corners: &[Vector3<f64>; 8],
-    h: &Vector3<f64>,
-    u: &Vector3<f64>,
-    normal: &Vector3<f64>,
-) -> Option<SlopeRange> {
-    let side: [f64; 8] = std::array::from_fn(|k| normal.dot(&corners[k]));
-    let eps = 1e-9 * (1.0 + corners.iter().map(|c| c.norm()).fold(0.0, f64::max));
-    if side.iter().all(|&d| d > eps) || side.iter().all(|&d| d < -eps) {
+/// Slopes of the convex polygon where a box crosses the plane; `None` when it does not. Each
+/// corner (bit k of the index = max along box axis k) is (distance from the plane, a, b), all
+/// within `reach_m` of the origin.
+fn polygon_slope_range(corners: &[[f64; 3]; 8], reach_m: f64) -> Option<SlopeRange> {
+    let eps = 1e-9 * (1.0 + reach_m);
+    if corners.iter().all(|c| c[0] > eps) || corners.iter().all(|c| c[0] < -eps) {
         return None;
     }
     let mut slope = SlopeRange::EMPTY;
     for (k0, k1) in BOX_EDGES {
-        let (d0, d1) = (side[k0], side[k1]);
+        let ([d0, a0, b0], [d1, a1, b1]) = (corners[k0], corners[k1]);
         if d0 == 0.0 {
-            slope.add(h.dot(&corners[k0]), u.dot(&corners[k0]));
+            slope.add(a0, b0);
         }
         if (d0 < 0.0 && d1 > 0.0) || (d0 > 0.0 && d1 < 0.0) {
-            let v = corners[k0] + (corners[k1] - corners[k0]) * (d0 / (d0 - d1));
-            slope.add(h.dot(&v), u.dot(&v));
+            let t = d0 / (d0 - d1);
+            slope.add(a0 + (a1 - a0) * t, b0 + (b1 - b0) * t);
         }
     }
     if slope.lo > slope.hi && !slope.behind {
         // Within rounding of the plane without a clean crossing: every corner.
-        for v in corners {
-            slope.add(h.dot(v), u.dot(v));
+        for c in corners {
+            slope.add(c[1], c[2]);
         }
     }
-    Some(slope)
+    // Wholly behind the origin: no beam goes there.
+    (slope.max_a >= -eps).then_some(slope)
 }
 
 /// Slopes of the hull of discs of radius `r` at these plane points `(a, b)`: the union of the
 /// discs' slope ranges seen from the origin (the hull adds none, as the slope along a segment
-/// is monotonic), or everything when a disc reaches `a <= r` or the hull comes within `r` of the
-/// origin.
-fn discs_slope_range(points: &[(f64, f64); 2], r: f64) -> SlopeRange {
+/// is monotonic), everything when a disc reaches `a <= r` or the hull comes within `r` of the
+/// origin, and `None` when the hull lies wholly behind the origin (`a < 0`), where no beam goes.
+fn discs_slope_range(points: &[(f64, f64); 2], r: f64) -> Option<SlopeRange> {
     let everything = SlopeRange {
         lo: f64::NEG_INFINITY,
         hi: f64::INFINITY,
         behind: true,
+        max_a: f64::INFINITY,
     };
     let [(a0, b0), (a1, b1)] = *points;
+    if a0.max(a1) + r < 0.0 {
+        return None;
+    }
     if a0 <= r || a1 <= r {
-        return everything;
+        return Some(everything);
     }
     // Distance from the origin to the segment between the two points.
     let (sa, sb) = (a1 - a0, b1 - b0);
@@ -441,7 +521,7 @@ fn discs_slope_range(points: &[(f64, f64); 2], r: f64) -> SlopeRange {
     };
     let (ca, cb) = (a0 + sa * t, b0 + sb * t);
     if ca * ca + cb * cb <= r * r * (1.0 + 1e-6) {
-        return everything;
+        return Some(everything);
     }
     // The lines b = m a tangent to the disc at (a, b): (m a - b)^2 = r^2 (1 + m^2), so
     // m = (a b +- r sqrt(a^2 + b^2 - r^2)) / (a^2 - r^2), with a > r here.
@@ -452,7 +532,7 @@ fn discs_slope_range(points: &[(f64, f64); 2], r: f64) -> SlopeRange {
         slope.lo = slope.lo.min((a * b - root) / den);
         slope.hi = slope.hi.max((a * b + root) / den);
     }
-    slope
+    Some(slope)
 }
 
 #[cfg(test)]

@@ -217,8 +217,9 @@ impl LidarSweep {
     }
 }
 
-/// The columns `columns` of one sweep, column-major (index `(column - start) * channels + ring`),
-/// made by [`Os1Lidar::sweep_columns`] and put together by [`Os1Lidar::assemble`].
+/// The columns `columns` of one sweep, row-major like the sweep (index
+/// `ring * columns.len() + column - start`), made by [`Os1Lidar::sweep_columns`] and put
+/// together by [`Os1Lidar::assemble`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct ColumnBlock {
     sweep_index: u64,
@@ -252,10 +253,25 @@ pub enum AssembleError {
     Coverage { column: usize, times: usize },
 }
 
-/// Where one column's outputs go: element `base + ring * stride` of each array.
+/// Columns fired into a column-major tile before they are copied into rows.
+const SWEEP_BLOCK_COLUMNS: usize = 16;
+
+/// Row-major arrays for columns from `first_column` on: element
+/// `ring * row_stride + column - first_column`.
+struct RowsOut<'a> {
+    row_stride: usize,
+    first_column: usize,
+    xyz_m: &'a mut [[f32; 3]],
+    range_mm: &'a mut [u32],
+    intensity: &'a mut [f32],
+    reflectivity: &'a mut [u16],
+    ambient: &'a mut [u16],
+    object_id: &'a mut [u32],
+}
+
+/// Where one column's outputs go: element `base + ring` of each array.
 struct ColumnOut<'a> {
     base: usize,
-    stride: usize,
     xyz_m: &'a mut [[f32; 3]],
     range_mm: &'a mut [u32],
     intensity: &'a mut [f32],
@@ -369,32 +385,24 @@ impl Os1Lidar {
         let sweep_index = self.begin_sweep();
         self.prepare(sweep, start, sweep_index);
         let cols = self.config.columns;
-        let mut scratch = FanScratch::default();
-        for column in 0..cols {
-            let world_from_sensor = world_from_sensor_at(self.column_time_s(column));
-            let out = ColumnOut {
-                base: column,
-                stride: cols,
-                xyz_m: &mut sweep.xyz_m,
-                range_mm: &mut sweep.range_mm,
-                intensity: &mut sweep.intensity,
-                reflectivity: &mut sweep.reflectivity,
-                ambient: &mut sweep.ambient,
-                object_id: &mut sweep.truth.object_id,
-            };
-            self.fire_column(
-                world,
-                sweep_index,
-                column,
-                &world_from_sensor,
-                out,
-                &mut scratch,
-            );
-            sweep
-                .truth
-                .world_from_sensor_at_column
-                .push(world_from_sensor);
-        }
+        let out = RowsOut {
+            row_stride: cols,
+            first_column: 0,
+            xyz_m: &mut sweep.xyz_m,
+            range_mm: &mut sweep.range_mm,
+            intensity: &mut sweep.intensity,
+            reflectivity: &mut sweep.reflectivity,
+            ambient: &mut sweep.ambient,
+            object_id: &mut sweep.truth.object_id,
+        };
+        self.fire_columns(
+            world,
+            sweep_index,
+            0..cols,
+            world_from_sensor_at,
+            out,
+            &mut sweep.truth.world_from_sensor_at_column,
+        );
     }
 
     /// Columns `columns` of sweep `sweep_index` (from [`Os1Lidar::begin_sweep`]). Takes `&self`,
@@ -424,29 +432,24 @@ impl Os1Lidar {
             object_id: vec![0; n],
             world_from_sensor_at_column: Vec::with_capacity(columns.len()),
         };
-        let mut scratch = FanScratch::default();
-        for (local, column) in columns.enumerate() {
-            let world_from_sensor = world_from_sensor_at(self.column_time_s(column));
-            let out = ColumnOut {
-                base: local * self.config.channels,
-                stride: 1,
-                xyz_m: &mut block.xyz_m,
-                range_mm: &mut block.range_mm,
-                intensity: &mut block.intensity,
-                reflectivity: &mut block.reflectivity,
-                ambient: &mut block.ambient,
-                object_id: &mut block.object_id,
-            };
-            self.fire_column(
-                world,
-                sweep_index,
-                column,
-                &world_from_sensor,
-                out,
-                &mut scratch,
-            );
-            block.world_from_sensor_at_column.push(world_from_sensor);
-        }
+        let out = RowsOut {
+            row_stride: columns.len(),
+            first_column: columns.start,
+            xyz_m: &mut block.xyz_m,
+            range_mm: &mut block.range_mm,
+            intensity: &mut block.intensity,
+            reflectivity: &mut block.reflectivity,
+            ambient: &mut block.ambient,
+            object_id: &mut block.object_id,
+        };
+        self.fire_columns(
+            world,
+            sweep_index,
+            columns,
+            world_from_sensor_at,
+            out,
+            &mut block.world_from_sensor_at_column,
+        );
         block
     }
 
@@ -472,15 +475,17 @@ impl Os1Lidar {
             for (local, column) in block.columns.clone().enumerate() {
                 covered[column] += 1;
                 poses[column] = block.world_from_sensor_at_column[local];
-                for ring in 0..rows {
-                    let (src, dst) = (local * rows + ring, ring * cols + column);
-                    sweep.xyz_m[dst] = block.xyz_m[src];
-                    sweep.range_mm[dst] = block.range_mm[src];
-                    sweep.intensity[dst] = block.intensity[src];
-                    sweep.reflectivity[dst] = block.reflectivity[src];
-                    sweep.ambient[dst] = block.ambient[src];
-                    sweep.truth.object_id[dst] = block.object_id[src];
-                }
+            }
+            let (start, width) = (block.columns.start, block.columns.len());
+            for ring in 0..rows {
+                let (src, dst) = (ring * width..(ring + 1) * width, ring * cols + start);
+                let dst = dst..dst + width;
+                sweep.xyz_m[dst.clone()].copy_from_slice(&block.xyz_m[src.clone()]);
+                sweep.range_mm[dst.clone()].copy_from_slice(&block.range_mm[src.clone()]);
+                sweep.intensity[dst.clone()].copy_from_slice(&block.intensity[src.clone()]);
+                sweep.reflectivity[dst.clone()].copy_from_slice(&block.reflectivity[src.clone()]);
+                sweep.ambient[dst.clone()].copy_from_slice(&block.ambient[src.clone()]);
+                sweep.truth.object_id[dst].copy_from_slice(&block.object_id[src]);
             }
         }
         if let Some((column, &times)) = covered.iter().enumerate().find(|&(_, &t)| t != 1) {
@@ -513,6 +518,65 @@ impl Os1Lidar {
         }
         sweep.truth.world_from_sensor_at_column.clear();
         sweep.truth.world_from_sensor_at_column.reserve(cols);
+    }
+
+    /// Fires `columns` into row-major arrays, [`SWEEP_BLOCK_COLUMNS`] at a time into a small
+    /// column-major tile first: written straight into rows, each beam of a column would land a
+    /// row (up to 4 KB) from the last, all in one cache set. Pushes each column's pose.
+    fn fire_columns<W, F>(
+        &self,
+        world: &W,
+        sweep_index: u64,
+        columns: Range<usize>,
+        world_from_sensor_at: &F,
+        out: RowsOut<'_>,
+        poses: &mut Vec<Pose3>,
+    ) where
+        W: RayCaster + ?Sized,
+        F: Fn(f64) -> Pose3 + ?Sized,
+    {
+        let rows = self.config.channels;
+        let n = SWEEP_BLOCK_COLUMNS * rows;
+        let (mut xyz_m, mut range_mm, mut intensity) =
+            (vec![[0.0; 3]; n], vec![0; n], vec![0.0; n]);
+        let (mut reflectivity, mut ambient, mut object_id) = (vec![0; n], vec![0; n], vec![0; n]);
+        let mut scratch = FanScratch::default();
+        for first in columns.clone().step_by(SWEEP_BLOCK_COLUMNS) {
+            let tile = first..(first + SWEEP_BLOCK_COLUMNS).min(columns.end);
+            for (local, column) in tile.clone().enumerate() {
+                let world_from_sensor = world_from_sensor_at(self.column_time_s(column));
+                let column_out = ColumnOut {
+                    base: local * rows,
+                    xyz_m: &mut xyz_m,
+                    range_mm: &mut range_mm,
+                    intensity: &mut intensity,
+                    reflectivity: &mut reflectivity,
+                    ambient: &mut ambient,
+                    object_id: &mut object_id,
+                };
+                self.fire_column(
+                    world,
+                    sweep_index,
+                    column,
+                    &world_from_sensor,
+                    column_out,
+                    &mut scratch,
+                );
+                poses.push(world_from_sensor);
+            }
+            for ring in 0..rows {
+                let row = ring * out.row_stride + tile.start - out.first_column;
+                for local in 0..tile.len() {
+                    let (src, dst) = (local * rows + ring, row + local);
+                    out.xyz_m[dst] = xyz_m[src];
+                    out.range_mm[dst] = range_mm[src];
+                    out.intensity[dst] = intensity[src];
+                    out.reflectivity[dst] = reflectivity[src];
+                    out.ambient[dst] = ambient[src];
+                    out.object_id[dst] = object_id[src];
+                }
+            }
+        }
     }
 
     /// Casts the beams of one column from `world_from_sensor` and writes their returns.
@@ -549,7 +613,7 @@ impl Os1Lidar {
         };
         world.prepare_fan(&fan, scratch);
         for (ring, &(cp, sp)) in self.ring_cos_sin.iter().enumerate() {
-            let i = out.base + ring * out.stride;
+            let i = out.base + ring;
             let dir_in_world = scratch.dir(ring);
             out.ambient[i] = AMBIENT_BASE + (rng.next_u32() >> 27) as u16;
             let hit = cast_through_fan(world, &fan, scratch, ring, &mut rng).filter(|hit| {

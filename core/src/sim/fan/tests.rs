@@ -165,3 +165,91 @@ fn a_fan_pointing_straight_down_a_slope_still_agrees() {
         ));
     }
 }
+
+#[test]
+fn a_shape_in_plane_coordinates_hits_where_its_ray_test_does() {
+    // Tubes, boxes and balls in every orientation around a fan's origin (some enclosing it, some
+    // behind it), each beam tested both ways: same surface, same distance, same normal.
+    let mut rng = stream_rng(11, 3, 5);
+    let origin = Point3::new(0.3, -0.2, 0.6);
+    let beams = os1_beams();
+    let mut hits = 0usize;
+    for k in 0..600 {
+        let v = |rng: &mut rand_pcg::Pcg32, s: f64| {
+            Vector3::new(
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+            )
+        };
+        let at = origin + v(&mut rng, 6.0);
+        let shape = match k % 3 {
+            0 => Shape::tube(at, at + v(&mut rng, 4.0), rng.random_range(0.02..0.6)),
+            1 => Shape::Cuboid {
+                center: at,
+                rotation: *UnitQuaternion::from_scaled_axis(v(&mut rng, 3.0))
+                    .to_rotation_matrix()
+                    .matrix(),
+                half_m: v(&mut rng, 2.0).abs() + Vector3::repeat(0.01),
+            },
+            _ => Shape::Sphere {
+                center: at,
+                radius_m: rng.random_range(0.05..3.0),
+            },
+        };
+        let yaw: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+        let tilt = UnitQuaternion::from_euler_angles(0.05, -0.04, 0.0);
+        let (h, u) = (
+            tilt * Vector3::new(yaw.cos(), yaw.sin(), 0.0),
+            tilt * Vector3::z(),
+        );
+        let seen = InPlane::new(&shape, &origin, &h, &u);
+        for &(cos, sin) in &beams {
+            let dir = h * cos + u * sin;
+            let expected = shape.ray_hit(&origin, &dir, 30.0);
+            let got = seen
+                .hit(cos, sin, 30.0)
+                .map(|(t, s)| (t, InPlane::normal(&shape, &origin, &dir, t, s)));
+            match (expected, got) {
+                (None, None) => {}
+                (Some((te, ne)), Some((tg, ng))) => {
+                    hits += 1;
+                    assert!((te - tg).abs() < 1e-9, "{shape:?}: {te} vs {tg}");
+                    assert!((ne - ng).norm() < 1e-6, "{shape:?}: {ne} vs {ng}");
+                }
+                (e, g) => panic!("{shape:?} beam ({cos}, {sin}): ray test {e:?}, fan {g:?}"),
+            }
+        }
+    }
+    assert!(
+        hits > 1_000,
+        "the shapes are hit often enough to mean something: {hits}"
+    );
+}
+
+#[test]
+fn a_primitive_wholly_behind_the_origin_is_no_beams_candidate() {
+    // A tube and a box 3 m behind a fan looking along +x, lying across its plane.
+    let (o, h, u) = (Point3::origin(), Vector3::x(), Vector3::z());
+    let normal = h.cross(&u);
+    let tube = Shape::tube(
+        Point3::new(-3.0, -1.0, 0.0),
+        Point3::new(-3.0, 1.0, 0.5),
+        0.05,
+    );
+    assert!(slope_range(&tube, &o, &h, &u, &normal).is_none());
+    let boxed = Shape::Cuboid {
+        center: Point3::new(-3.0, 0.0, 0.0),
+        rotation: nalgebra::Matrix3::identity(),
+        half_m: Vector3::new(0.5, 2.0, 1.0),
+    };
+    assert!(slope_range(&boxed, &o, &h, &u, &normal).is_none());
+    // The same box straddling the origin's a = 0 line is still every beam's candidate.
+    let across = Shape::Cuboid {
+        center: Point3::new(0.0, 0.0, -2.0),
+        rotation: nalgebra::Matrix3::identity(),
+        half_m: Vector3::new(0.5, 2.0, 1.0),
+    };
+    let range = slope_range(&across, &o, &h, &u, &normal).expect("it meets the plane");
+    assert!(range.behind);
+}
