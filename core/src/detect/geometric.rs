@@ -7,7 +7,9 @@
 //! minimum-area rectangle (the yaw follows the structure) and keeps the arms that look like a
 //! scaffold run: as deep as one or two bays, long enough for a bay, tall (its top above
 //! `min_top_m`), and filled inside (decks, ledgers and transoms seen from below), where a
-//! container or a truck shows only its walls, its roof being above the sensor.
+//! container or a truck shows only its walls, its roof being above the sensor. Its own tall
+//! pixels must also cover the rectangle: a rectangle fitted skew across part of an L joint
+//! holds a diagonal band, and a tree crown seen from one side is a squat, round-edged blob.
 //!
 //! Does not own the BEV (`bev`), suppression of overlapping detections (`nms`, which it calls)
 //! nor the registry (`scaffold`).
@@ -47,6 +49,16 @@ pub struct GeometricParams {
     /// building (walls and what is seen through its windows), not an L. 0.5: an L or a corner
     /// wrap fills well under half of its rectangle.
     pub max_blob_fill: f64,
+    /// Least share of the rectangle that the arm's own tall pixels cover. 0.5: a scaffold run
+    /// fills its rectangle (0.6-0.95 on the development sites); a rectangle that came out
+    /// skewed across a piece of an L joint or a wall holds a diagonal band of it, about half.
+    pub min_mask_fill: f64,
+    /// A squat arm (shorter than this many times its depth) must cover at least
+    /// `squat_min_mask_fill` of its rectangle. 1.8 and 0.7: a disc covers pi/4 of its square and
+    /// a tree crown seen from one side less (0.5-0.65 on the development sites), while a short
+    /// scaffold run or a tower is a filled rectangle (0.78 and up).
+    pub squat_aspect: f64,
+    pub squat_min_mask_fill: f64,
 }
 
 impl Default for GeometricParams {
@@ -59,6 +71,9 @@ impl Default for GeometricParams {
             min_interior_fill: 0.7,
             min_aspect: 1.3,
             max_blob_fill: 0.5,
+            min_mask_fill: 0.5,
+            squat_aspect: 1.8,
+            squat_min_mask_fill: 0.7,
         }
     }
 }
@@ -80,6 +95,8 @@ pub struct Candidate {
     pub max_height_m: f32,
     /// Share of the pixels inside the rectangle (shrunk by a pixel row) that hold a point.
     pub interior_fill: f64,
+    /// Share of the rectangle's area that the arm's tall pixels cover.
+    pub mask_fill: f64,
     pub pixels: usize,
     /// Whether it passed every test; `reason` says the first it failed.
     pub accepted: bool,
@@ -133,11 +150,13 @@ impl GeometricDetector {
                 let top_m = heights[((heights.len() - 1) as f64 * 0.98) as usize];
                 let max_height_m = heights.last().copied().unwrap_or(0.0);
                 let interior_fill = interior_fill(input, &footprint);
+                let mask_fill = arm.len() as f64 * r * r / footprint.area_m2().max(1e-9);
                 let mut c = Candidate {
                     footprint,
                     top_m,
                     max_height_m,
                     interior_fill,
+                    mask_fill,
                     pixels: arm.len(),
                     accepted: false,
                     reason: "",
@@ -166,6 +185,10 @@ impl GeometricDetector {
             "too low"
         } else if c.interior_fill < p.min_interior_fill {
             "hollow"
+        } else if c.mask_fill < p.min_mask_fill {
+            "skewed (the rectangle holds a diagonal band)"
+        } else if f.length_m < p.squat_aspect * f.depth_m && c.mask_fill < p.squat_min_mask_fill {
+            "rounded (part of a tree crown)"
         } else {
             "scaffold"
         }
@@ -373,5 +396,47 @@ mod tests {
             .collect();
         assert!(reasons.contains(&"too low"), "{reasons:?}");
         assert!(reasons.contains(&"hollow"), "{reasons:?}");
+    }
+
+    /// A tree crown of `radius_m` at (cx, cy) as the survey sees it from the -y side: the
+    /// disc up to `past_m` beyond its centre, less the low ring round the trunk (`hole_m`),
+    /// where the BEV holds the ground.
+    fn paint_crown(p: &mut Planes, cx: f64, cy: f64, radius_m: f64, past_m: f64, hole_m: f64) {
+        for row in 0..p.height {
+            for col in 0..p.width {
+                let (x, y) = p.input().pixel_center_m(col, row);
+                let (dx, dy) = (x - cx, y - cy);
+                let r = dx.hypot(dy);
+                if dy <= past_m && r <= radius_m {
+                    let i = row * p.width + col;
+                    p.height_m[i] = if r <= hole_m { 0.0 } else { 6.0 };
+                    p.density[i] = 1.0;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_tree_crown_seen_from_one_side_is_not_a_scaffold_tower() {
+        let mut p = Planes::new();
+        // A 1.4 m crown at 6 m, seen 0.3 m past its middle, round a 0.5 m trunk ring: a squat
+        // 2.8 m x 1.7 m blob that covers about 0.64 of its rectangle.
+        paint_crown(&mut p, -8.0, 0.0, 1.4, 0.3, 0.5);
+        // A two-bay tower, 3.8 m x 1.3 m, 6 m tall, decked at every lift.
+        p.paint(&rect(8.0, 0.0, 0.4, 0.0, 0.0, 3.8, 1.3), 6.0, 0.9);
+        let detector = GeometricDetector::default();
+        let candidates = detector.candidates(&p.input()).expect("valid input");
+        let crown = candidates
+            .iter()
+            .find(|c| c.footprint.center_x_m < 0.0)
+            .expect("the crown is a candidate");
+        assert_eq!(crown.reason, "rounded (part of a tree crown)", "{crown:?}");
+        assert!(crown.mask_fill < 0.7, "{crown:?}");
+        let found = detector.clone().detect(&p.input()).expect("valid input");
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert!(
+            (found[0].footprint.center_x_m - 8.0).abs() < 0.1,
+            "{found:?}"
+        );
     }
 }
