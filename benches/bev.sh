@@ -74,6 +74,9 @@ for name, label in [("roi30", "30 m x 30 m around the start"), ("site", "whole s
         print(f"| NumPy `{k}`, {label} | {m:,} | {v['median_s'] * 1e3:.2f} ms (best {v['best_s'] * 1e3:.2f}) "
               f"| {mp(m, v['median_s'])} | {'(best)' if k == which else ''} |")
     print(f"| `to_rgb8` (height from the ground, density, intensity), {label} | {px:,} px | {f['to_rgb8_s'] * 1e3:.2f} ms | | |")
+print(f"| geometric detection, 30 m x 30 m at 0.05 m/px (600 x 600 px, planes ready; {r['detections']} scaffolds found) "
+      f"| | {r['detect_roi30_s'] * 1e3:.2f} ms (best {r['detect_roi30_best_s'] * 1e3:.2f}; planes {r['detect_planes_s'] * 1e3:.2f} ms) "
+      f"| {r['detect_roi30_s'] * 10 * 100:.1f} % of a 10 Hz frame | |")
 print()
 print("Times: medians of the repetitions for the full projections (best in parentheses); inserts and")
 print("updates once per scan, summed. \"vs NumPy\": the faster NumPy formulation's median time over")

@@ -14,7 +14,9 @@
 //!   map uses neither `std`'s default hasher nor one entry per voxel);
 //! - **BEV incremental**: `Bev::update` after each insert (the default 30 m x 30 m grid);
 //! - **BEV full**: `Bev::project` of the final map, `--reps` times (median), into the default
-//!   grid and into a grid over the whole site; and reading the height plane and the RGB image.
+//!   grid and into a grid over the whole site; and reading the height plane and the RGB image;
+//! - **geometric detection**: `GeometricDetector::detect` on the final 30 m x 30 m BEV at
+//!   0.05 m/px (600 x 600 px), median of at least 5 runs, and the planes' preparation.
 //!
 //! Writes to DIR: `map_xyzi.f32` (the final map, x y z max-intensity, f32 little-endian),
 //! `grids.json` (the grids), `planes_<grid>.bin` (max z f32, count u32, max intensity f32,
@@ -29,6 +31,8 @@ use std::time::Instant;
 use nalgebra::{Point2, Vector3};
 use rayon::prelude::*;
 use sitescan_core::bev::{Bev, BevConfig, BevGrid, BevScale};
+use sitescan_core::detect::geometric::GeometricDetector;
+use sitescan_core::detect::{DetectInput, Detector};
 use sitescan_core::map::{GridBuildHasher, MapConfig, VoxelIndex, VoxelKey, VoxelMap};
 use sitescan_core::sim::lidar::ColumnBlock;
 use sitescan_core::sim::survey::{FreeGrid, survey_route, survey_stops};
@@ -36,7 +40,7 @@ use sitescan_core::sim::{
     ColumnRunner, RobotKind, RobotParams, SimConfig, SimEvent, Simulation, Site, SiteConfig,
     Terrain,
 };
-use sitescan_core::types::{PointCloud, RobotCommand};
+use sitescan_core::types::{PointCloud, RobotCommand, Time};
 
 struct Parallel;
 
@@ -245,6 +249,40 @@ fn main() {
         grids.insert(name.into(), grid_json(&grid));
     }
 
+    // Geometric detection on the 30 m x 30 m grid at 0.05 m/px, planes ready (what the
+    // workstation does after each BEV update), and the planes' preparation apart.
+    let t = Instant::now();
+    let planes = (
+        bev.height_plane(map.ground()),
+        bev.density_plane(),
+        bev.intensity_plane()
+            .iter()
+            .map(|i| (i / 1000.0).clamp(0.0, 1.0))
+            .collect::<Vec<f32>>(),
+    );
+    let planes_s = t.elapsed().as_secs_f64();
+    let input = DetectInput {
+        stamp: Time::ZERO,
+        width: roi_grid.width_px as usize,
+        height: roi_grid.height_px as usize,
+        resolution_m: roi_grid.resolution_m,
+        left_x_m: roi_grid.min_x_m,
+        top_y_m: roi_grid.max_y_m(),
+        height_above_ground_m: &planes.0,
+        density: &planes.1,
+        intensity: &planes.2,
+    };
+    let mut detector = GeometricDetector::default();
+    let mut detections = 0;
+    let mut detect_s: Vec<f64> = (0..reps.max(5))
+        .map(|_| {
+            let t = Instant::now();
+            detections = detector.detect(&input).expect("valid planes").len();
+            t.elapsed().as_secs_f64()
+        })
+        .collect();
+    let detect_best_s = detect_s.iter().copied().fold(f64::INFINITY, f64::min);
+
     // The final map for the peer.
     let mut f = std::io::BufWriter::new(
         std::fs::File::create(dir.join("map_xyzi.f32")).expect("create map file"),
@@ -265,6 +303,8 @@ fn main() {
 
     let ms = |s: f64| s * 1e3;
     let out = serde_json::json!({
+        "detect_roi30_s": median(&mut detect_s), "detect_roi30_best_s": detect_best_s,
+        "detect_planes_s": planes_s, "detections": detections,
         "sweeps": sweeps, "reps": reps, "scan_points": scan_points, "map_points": map.len(),
         "insert_s": insert_total, "insert_median_ms": ms(median(&mut insert_s)),
         "insert_max_ms": ms(insert_s.iter().copied().fold(0.0, f64::max)),

@@ -44,7 +44,9 @@ pub fn components(mask: &[bool], width: usize) -> Vec<Vec<usize>> {
 }
 
 /// The smallest rectangle (1 deg steps, then 0.1 deg round the best) holding the points,
-/// grown by `pad_m` on each side; `yaw_rad` along its longer side, in [0, pi).
+/// grown by `pad_m` on each side; `yaw_rad` along its longer side, in [0, pi). The extents are
+/// taken over the points' convex hull (the same extremes, from a few dozen points instead of
+/// thousands of pixels).
 pub fn min_area_rect(points_m: &[(f64, f64)], pad_m: f64) -> Option<Footprint> {
     if points_m.is_empty() {
         return None;
@@ -53,10 +55,11 @@ pub fn min_area_rect(points_m: &[(f64, f64)], pad_m: f64) -> Option<Footprint> {
     let (mx, my) = points_m
         .iter()
         .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+    let hull = convex_hull(points_m);
     let extent = |yaw: f64| {
         let (c, s) = (yaw.cos(), yaw.sin());
         let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-        for &(x, y) in points_m {
+        for &(x, y) in &hull {
             let (dx, dy) = (x - mx, y - my);
             let (u, v) = (c * dx + s * dy, -s * dx + c * dy);
             u0 = u0.min(u);
@@ -103,6 +106,36 @@ pub fn min_area_rect(points_m: &[(f64, f64)], pad_m: f64) -> Option<Footprint> {
         depth_m: v1 - v0 + 2.0 * pad_m,
         yaw_rad: yaw,
     })
+}
+
+/// The convex hull of `points` (Andrew's monotone chain), keeping the points that lie on its
+/// edges: every extreme of a linear function over the points is one of these.
+fn convex_hull(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut sorted = points.to_vec();
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    sorted.dedup();
+    if sorted.len() < 3 {
+        return sorted;
+    }
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    // Lower chain left to right, then upper chain right to left; a point that turns clockwise
+    // is dropped (collinear ones stay).
+    let chain = |points: &mut dyn Iterator<Item = (f64, f64)>| {
+        let mut out: Vec<(f64, f64)> = Vec::new();
+        for p in points {
+            while out.len() >= 2 && cross(out[out.len() - 2], out[out.len() - 1], p) < 0.0 {
+                out.pop();
+            }
+            out.push(p);
+        }
+        out.pop();
+        out
+    };
+    let mut hull = chain(&mut sorted.iter().copied());
+    hull.extend(chain(&mut sorted.iter().rev().copied()));
+    hull
 }
 
 /// The points of a blob split into straight arms no deeper than `max_depth_m`: while the blob's
@@ -292,6 +325,32 @@ mod tests {
         rects.sort_by(|a, b| b.length_m.total_cmp(&a.length_m));
         assert!((rects[0].length_m - 10.0).abs() < 0.2, "{:?}", rects[0]);
         assert!((rects[1].length_m - 6.7).abs() < 0.3, "{:?}", rects[1]);
+    }
+
+    #[test]
+    fn the_hull_keeps_every_extreme_of_the_points() {
+        let (c, s) = (20f64.to_radians().cos(), 20f64.to_radians().sin());
+        let mut pts: Vec<(f64, f64)> = filled(-3.0, -1.0, 3.0, 1.0)
+            .into_iter()
+            .map(|(u, v)| (c * u - s * v, s * u + c * v))
+            .collect();
+        pts.extend(filled(2.0, 1.0, 3.0, 4.0));
+        let hull = convex_hull(&pts);
+        assert!(
+            hull.len() < pts.len() / 10,
+            "{} of {}",
+            hull.len(),
+            pts.len()
+        );
+        for k in 0..360 {
+            let (c, s) = ((k as f64).to_radians().cos(), (k as f64).to_radians().sin());
+            let top = |set: &[(f64, f64)]| {
+                set.iter()
+                    .map(|p| c * p.0 + s * p.1)
+                    .fold(f64::MIN, f64::max)
+            };
+            assert_eq!(top(&hull), top(&pts), "direction {k} deg");
+        }
     }
 
     #[test]
