@@ -380,3 +380,51 @@ fn the_workstation_on_the_demo_site_looks_as_reviewed() {
         .output_path(concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/snapshots"));
     h.snapshot_options("workstation_demo_site", &options);
 }
+
+#[test]
+fn colouring_by_object_paints_each_scaffolds_points_in_its_own_colour() {
+    use sitescan_workstation::ui::panels::map3d::object_color;
+    let mut h = harness();
+    advance_until(&mut h, 400, "scaffolds detected", |a| {
+        a.view.scaffolds.len() >= 2
+    });
+    advance(&mut h, 10);
+    let ids: Vec<u32> = h
+        .state()
+        .view
+        .scaffolds
+        .iter()
+        .map(|s| s.scaffold.id)
+        .collect();
+    // Pixels of the 3D view (the left half, under its toolbar) within a few levels of a colour.
+    let count = |(rgba, w, h): &(Vec<u8>, usize, usize), c: egui::Color32| {
+        let mut n = 0usize;
+        for y in 70..(h * 6 / 10) {
+            for x in 10..(w * 45 / 100) {
+                let p = &rgba[4 * (y * w + x)..4 * (y * w + x) + 3];
+                let near = |a: u8, b: u8| a.abs_diff(b) <= 6;
+                n += (near(p[0], c.r()) && near(p[1], c.g()) && near(p[2], c.b())) as usize;
+            }
+        }
+        n
+    };
+    let render = |h: &mut Harness<'static, WorkstationApp>| {
+        let image = h.render().expect("renders");
+        let (w, hh) = (image.width() as usize, image.height() as usize);
+        (image.into_raw(), w, hh)
+    };
+    let by_height = render(&mut h);
+    h.get_by_label("object").click();
+    h.run_steps(2);
+    let by_object = render(&mut h);
+    for id in ids {
+        let (before, after) = (
+            count(&by_height, object_color(id)),
+            count(&by_object, object_color(id)),
+        );
+        assert!(
+            after >= 200 && after > 5 * before,
+            "scaffold #{id}: {after} pixels of its colour by object, {before} by height"
+        );
+    }
+}

@@ -24,9 +24,12 @@ pub struct SceneFrame {
     /// The view's size in physical pixels.
     pub size_px: [u32; 2],
     pub point_size_px: f32,
-    pub color_by_intensity: bool,
+    pub color_mode: ColorMode,
     /// The value at the low and high end of the colour map (metres or intensity).
     pub color_range: [f32; 2],
+    /// For [`ColorMode::Object`]: the objects whose points take their colour (at most
+    /// [`MAX_OBJECTS`]; points in none of them are grey).
+    pub objects: Vec<ObjectBox>,
     /// Background, linear RGBA 0..1.
     pub clear_color: [f32; 4],
     pub points: Arc<RwLock<PointChunks>>,
@@ -38,12 +41,43 @@ pub struct SceneFrame {
     pub lines_version: u64,
 }
 
+/// How map points are coloured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ColorMode {
+    /// Turbo by height (z).
+    Height,
+    /// Turbo by intensity.
+    Intensity,
+    /// The colour of the object box a point lies in; grey, shaded by height, elsewhere.
+    Object,
+}
+
+/// Most objects [`ColorMode::Object`] tells apart (the uniform's fixed array).
+pub const MAX_OBJECTS: usize = 64;
+
+/// An upright box on the map: an oriented footprint from `bottom_m` to `top_m` (world z), and
+/// the linear RGB its points take.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectBox {
+    pub center_m: [f32; 2],
+    pub yaw_rad: f32,
+    pub half_extent_m: [f32; 2],
+    pub bottom_m: f32,
+    pub top_m: f32,
+    pub rgb: [f32; 3],
+}
+
+/// Everything the shaders read of one frame: the camera, the colour settings and the object
+/// boxes (two vec4 each: centre, cos and sin of the yaw; half extents, bottom, top; then one
+/// colour each).
 #[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 struct CameraUniform {
     clip_from_world: [[f32; 4]; 4],
     params: [f32; 4],
     viewport: [f32; 4],
+    objects: [[f32; 4]; 2 * MAX_OBJECTS],
+    object_colors: [[f32; 4]; MAX_OBJECTS],
 }
 
 struct GpuChunk {
@@ -351,15 +385,31 @@ impl GpuScene {
                 *v = m[(r, c)];
             }
         }
+        let mut objects = [[0.0; 4]; 2 * MAX_OBJECTS];
+        let mut object_colors = [[0.0; 4]; MAX_OBJECTS];
+        let shown = frame.objects.len().min(MAX_OBJECTS);
+        for (k, o) in frame.objects.iter().take(MAX_OBJECTS).enumerate() {
+            let (sin, cos) = o.yaw_rad.sin_cos();
+            objects[2 * k] = [o.center_m[0], o.center_m[1], cos, sin];
+            objects[2 * k + 1] = [o.half_extent_m[0], o.half_extent_m[1], o.bottom_m, o.top_m];
+            object_colors[k] = [o.rgb[0], o.rgb[1], o.rgb[2], 1.0];
+        }
+        let mode = match frame.color_mode {
+            ColorMode::Height => 0.0,
+            ColorMode::Intensity => 1.0,
+            ColorMode::Object => 2.0,
+        };
         let uniform = CameraUniform {
             clip_from_world,
             params: [
                 frame.point_size_px,
-                if frame.color_by_intensity { 1.0 } else { 0.0 },
+                mode,
                 frame.color_range[0],
                 frame.color_range[1],
             ],
-            viewport: [w as f32, h as f32, 0.0, 0.0],
+            viewport: [w as f32, h as f32, shown as f32, 0.0],
+            objects,
+            object_colors,
         };
         if self.last_camera != Some(uniform) {
             queue.write_buffer(&self.camera_buffer, 0, bytemuck::bytes_of(&uniform));

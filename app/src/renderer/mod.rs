@@ -12,7 +12,7 @@ mod camera;
 mod gpu;
 
 pub use camera::OrbitCamera;
-pub use gpu::{GpuScene, SceneCallback, SceneFrame};
+pub use gpu::{ColorMode, GpuScene, MAX_OBJECTS, ObjectBox, SceneCallback, SceneFrame};
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, RwLock};

@@ -1,12 +1,19 @@
-// sitescan's 3D view: map points as screen-space squares, coloured by height or intensity;
-// lines (trajectory, path, boxes) with their own colour; a blit of the offscreen target.
+// sitescan's 3D view: map points as screen-space squares, coloured by height, intensity or the
+// object box they lie in; lines (trajectory, path, boxes) with their own colour; a blit of the
+// offscreen target.
+
+const MAX_OBJECTS: u32 = 64u;
 
 struct Camera {
     view_proj: mat4x4<f32>,
-    // x: point size (px), y: colour mode (0 height, 1 intensity), z: low end, w: high end.
+    // x: point size (px), y: colour mode (0 height, 1 intensity, 2 object), z: low end, w: high
+    // end.
     params: vec4<f32>,
-    // x, y: target size (px).
+    // x, y: target size (px); z: how many object boxes.
     viewport: vec4<f32>,
+    // Per box: (centre x, centre y, cos yaw, sin yaw), (half length, half depth, bottom, top).
+    objects: array<vec4<f32>, 128>,
+    object_colors: array<vec4<f32>, 64>,
 };
 
 @group(0) @binding(0) var<uniform> cam: Camera;
@@ -37,13 +44,30 @@ fn vs_point(@builtin(vertex_index) vi: u32, @location(0) p: vec4<f32>) -> Varyin
     clip.x += c.x * cam.params.x / cam.viewport.x * clip.w;
     clip.y += c.y * cam.params.x / cam.viewport.y * clip.w;
     var value = p.z;
-    if (cam.params.y > 0.5) {
+    if (cam.params.y > 0.5 && cam.params.y < 1.5) {
         value = p.w;
     }
     let t = (value - cam.params.z) / max(cam.params.w - cam.params.z, 1e-6);
+    var color = turbo(t);
+    if (cam.params.y > 1.5) {
+        // Grey shaded by height, unless the point lies in one of the object boxes.
+        color = vec3<f32>(0.25 + 0.35 * clamp(t, 0.0, 1.0));
+        let n = min(u32(cam.viewport.z), MAX_OBJECTS);
+        for (var i = 0u; i < n; i = i + 1u) {
+            let a = cam.objects[2u * i];
+            let b = cam.objects[2u * i + 1u];
+            let d = p.xy - a.xy;
+            let u = d.x * a.z + d.y * a.w;
+            let v = -d.x * a.w + d.y * a.z;
+            if (abs(u) <= b.x && abs(v) <= b.y && p.z >= b.z && p.z <= b.w) {
+                color = cam.object_colors[i].rgb;
+                break;
+            }
+        }
+    }
     var out: Varyings;
     out.clip = clip;
-    out.color = vec4<f32>(turbo(t), 1.0);
+    out.color = vec4<f32>(color, 1.0);
     return out;
 }
 

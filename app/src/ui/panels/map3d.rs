@@ -11,7 +11,8 @@ use sitescan_core::scaffold::Status;
 
 use super::{Shared, status_color};
 use crate::renderer::{
-    LineVertex, OrbitCamera, SceneCallback, SceneFrame, push_box, push_polyline, push_segment,
+    ColorMode, LineVertex, MAX_OBJECTS, ObjectBox, OrbitCamera, SceneCallback, SceneFrame,
+    push_box, push_polyline, push_segment,
 };
 use crate::ui::view::MissionView;
 
@@ -19,6 +20,8 @@ use crate::ui::view::MissionView;
 pub enum ColorBy {
     Height,
     Intensity,
+    /// Each scaffold's points in its own colour, the rest grey.
+    Object,
 }
 
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -62,6 +65,11 @@ impl Map3dPanel {
         ui.horizontal(|ui| {
             ui.selectable_value(&mut self.color_by, ColorBy::Height, "height");
             ui.selectable_value(&mut self.color_by, ColorBy::Intensity, "intensity");
+            ui.selectable_value(&mut self.color_by, ColorBy::Object, "object")
+                .on_hover_text(format!(
+                    "each scaffold's points in its own colour (up to {MAX_OBJECTS}, rejected ones \
+                     left out); grey: not in a scaffold"
+                ));
             ui.separator();
             ui.checkbox(&mut self.follow_robot, "follow robot (F)");
             if ui.button("top view (T)").clicked() {
@@ -75,7 +83,8 @@ impl Map3dPanel {
                 };
             }
             ui.checkbox(&mut self.show_labels, "labels");
-            ui.add(egui::Slider::new(&mut self.point_size_px, 1.0..=6.0).text("point px"));
+            ui.add(egui::Slider::new(&mut self.point_size_px, 1.0..=6.0).text("px"))
+                .on_hover_text("point size, pixels");
         });
         let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
         self.handle_input(ui, &response, rect);
@@ -96,10 +105,19 @@ impl Map3dPanel {
             camera: self.camera,
             size_px,
             point_size_px: self.point_size_px * ppp,
-            color_by_intensity: self.color_by == ColorBy::Intensity,
+            color_mode: match self.color_by {
+                ColorBy::Height => ColorMode::Height,
+                ColorBy::Intensity => ColorMode::Intensity,
+                ColorBy::Object => ColorMode::Object,
+            },
             color_range: match self.color_by {
-                ColorBy::Height => [-0.5, 12.0],
+                ColorBy::Height | ColorBy::Object => [-0.5, 12.0],
                 ColorBy::Intensity => [0.0, 1000.0],
+            },
+            objects: if self.color_by == ColorBy::Object {
+                object_boxes(view)
+            } else {
+                Vec::new()
             },
             clear_color: if dark {
                 [0.06, 0.07, 0.08, 1.0]
@@ -293,6 +311,35 @@ impl Map3dPanel {
             );
         }
     }
+}
+
+/// The colour of scaffold `id` when points are coloured by object: hues a golden angle apart,
+/// so that neighbouring ids differ.
+pub fn object_color(id: u32) -> Color32 {
+    let hue = (id as f32 * 0.381_966).fract();
+    egui::ecolor::Hsva::new(hue, 0.85, 1.0, 1.0).into()
+}
+
+/// The scaffolds as object boxes (rejected ones left out): footprint, from 0.2 m above the map's
+/// zero (the ground under them stays grey) to 0.5 m over the top.
+fn object_boxes(view: &MissionView) -> Vec<ObjectBox> {
+    view.scaffolds
+        .iter()
+        .filter(|s| s.scaffold.status != Status::Rejected)
+        .take(MAX_OBJECTS)
+        .map(|s| {
+            let f = &s.scaffold.footprint;
+            let c = rgba(object_color(s.scaffold.id));
+            ObjectBox {
+                center_m: [f.center_x_m as f32, f.center_y_m as f32],
+                yaw_rad: f.yaw_rad as f32,
+                half_extent_m: [0.5 * f.length_m as f32, 0.5 * f.depth_m as f32],
+                bottom_m: 0.2,
+                top_m: s.scaffold.height_m as f32 + 0.5,
+                rgb: [c[0], c[1], c[2]],
+            }
+        })
+        .collect()
 }
 
 pub fn status_word(status: Status) -> &'static str {
