@@ -157,6 +157,8 @@ pub struct ReplayFeed {
     /// Map points handed to the view so far.
     sent_points: usize,
     cursor_s: f64,
+    /// While reading: the cursor follows the reading (until the inspector moves it).
+    follow_reading: bool,
     playing: bool,
     speed: f64,
     /// What the last update showed: (snapshot index, cursor) — nothing is sent again unchanged.
@@ -221,6 +223,7 @@ impl ReplayFeed {
             error: None,
             sent_points: 0,
             cursor_s: 0.0,
+            follow_reading: true,
             playing: false,
             speed: 1.0,
             shown: None,
@@ -263,7 +266,8 @@ impl ReplayFeed {
             };
             Some((t, item))
         });
-        let mut last_update = Instant::now();
+        // The first message is shown at once (and the timeline's controls are taken then).
+        let mut last_update = Instant::now() - READ_UPDATE_PERIOD;
         let mut next_snapshot_s = 0.0;
         let mut skipped = 0u64;
         for item in stream {
@@ -291,7 +295,9 @@ impl ReplayFeed {
             }
             if last_update.elapsed() >= READ_UPDATE_PERIOD {
                 last_update = Instant::now();
-                self.cursor_s = self.read_s;
+                if self.follow_reading {
+                    self.cursor_s = self.read_s;
+                }
                 if !progress(self) {
                     return;
                 }
@@ -317,7 +323,9 @@ impl ReplayFeed {
         self.done_reading = true;
         self.error = error;
         self.duration_s = self.read_s;
-        self.cursor_s = self.read_s;
+        if self.follow_reading {
+            self.cursor_s = self.read_s;
+        }
         self.log.push(format!(
             "read {:.1} s of recording: {} map points, {} scaffolds; the timeline goes anywhere in it",
             self.read_s,
@@ -432,12 +440,62 @@ impl ReplayFeed {
         self.cursor_s = t.clamp(0.0, end);
     }
 
+    /// A control from the timeline, while reading or after. While reading, the cursor goes
+    /// anywhere in what has been read; taking it to the end of that (or playing into it) makes
+    /// it follow the reading again.
+    fn control(&mut self, control: Control) {
+        // Whatever the UI asked for is shown, even where the cursor stays.
+        self.shown = None;
+        match control {
+            Control::Seek(t) => {
+                self.seek(t);
+                self.follow_reading = !self.done_reading && t >= self.read_s;
+            }
+            Control::Speed(s) if s > 0.0 => {
+                self.speed = s.min(100.0);
+                if !self.done_reading && self.follow_reading {
+                    // At the edge of the reading already (and the window's first speed is the
+                    // simulated source's setting): the review stays with the reading.
+                    return;
+                }
+                if !self.playing && self.done_reading && self.cursor_s >= self.duration_s {
+                    self.cursor_s = 0.0;
+                }
+                self.playing = true;
+            }
+            Control::Speed(_) => self.playing = false,
+            // A recording is not commanded, nor recorded again.
+            Control::Command(_) | Control::Record(_) => {}
+        }
+    }
+
+    /// Moves a playing cursor on by `dt_s` of wall time; it stops at the end of the file, and
+    /// while reading joins the reading when it catches up.
+    fn play(&mut self, dt_s: f64) {
+        if !self.playing {
+            return;
+        }
+        self.seek(self.cursor_s + dt_s * self.speed);
+        if self.done_reading && self.cursor_s >= self.duration_s {
+            self.playing = false;
+            self.shown = None;
+        } else if !self.done_reading && self.cursor_s >= self.read_s {
+            self.playing = false;
+            self.follow_reading = true;
+        }
+    }
+
     /// The update for the cursor (None when nothing changed since the last one).
     fn update(&mut self) -> Option<Update> {
+        // The last snapshot at or before the cursor; before the first one (the recording's
+        // first message), the first.
+        if self.snapshots.is_empty() {
+            return None;
+        }
         let k = self
             .snapshots
             .partition_point(|s| s.time_s <= self.cursor_s)
-            .checked_sub(1)?;
+            .saturating_sub(1);
         if self.shown == Some((k, self.cursor_s)) && self.sent_points == self.mission.map().len() {
             return None;
         }
@@ -599,8 +657,16 @@ pub fn worker(
     updates: &mpsc::Sender<Update>,
     wake: &dyn Fn(),
 ) {
-    // While reading, controls wait; the view follows the reading.
+    // While reading, the view follows the reading unless the timeline moved the cursor into
+    // what has been read; controls are taken at every progress update.
+    let mut last = Instant::now();
     feed.read(&mut |feed| {
+        for c in control.try_iter() {
+            feed.control(c);
+        }
+        let now = Instant::now();
+        feed.play((now - last).as_secs_f64());
+        last = now;
         if let Some(u) = feed.update() {
             if updates.send(u).is_err() {
                 return false;
@@ -609,12 +675,12 @@ pub fn worker(
         }
         true
     });
-    // What the UI sent while reading: a seek counts; a speed was the simulated source's
-    // setting (the review starts paused at the end, the whole mission in view).
     for c in control.try_iter() {
-        if let Control::Seek(t) = c {
-            feed.seek(t);
-        }
+        feed.control(c);
+    }
+    if feed.follow_reading {
+        // The review starts paused at the end, the whole mission in view.
+        feed.playing = false;
     }
     feed.shown = None;
     let mut last = Instant::now();
@@ -624,38 +690,13 @@ pub fn worker(
         } else {
             Duration::from_millis(200)
         };
-        let received = control.recv_timeout(wait);
-        if received.is_ok() {
-            // Whatever the UI asked for is shown, even where the cursor stays.
-            feed.shown = None;
-        }
-        match received {
-            Ok(Control::Seek(t)) => feed.seek(t),
-            Ok(Control::Speed(s)) => {
-                if s > 0.0 {
-                    feed.speed = s.min(100.0);
-                    if !feed.playing && feed.cursor_s >= feed.duration_s {
-                        feed.cursor_s = 0.0;
-                    }
-                    feed.playing = true;
-                } else {
-                    feed.playing = false;
-                }
-            }
-            // A recording is not commanded, nor recorded again.
-            Ok(Control::Command(_) | Control::Record(_)) => {}
+        match control.recv_timeout(wait) {
+            Ok(c) => feed.control(c),
             Err(mpsc::RecvTimeoutError::Timeout) => {}
             Err(mpsc::RecvTimeoutError::Disconnected) => return,
         }
         let now = Instant::now();
-        if feed.playing {
-            let t = feed.cursor_s + (now - last).as_secs_f64() * feed.speed;
-            feed.seek(t);
-            if feed.cursor_s >= feed.duration_s {
-                feed.playing = false;
-                feed.shown = None;
-            }
-        }
+        feed.play((now - last).as_secs_f64());
         last = now;
         if let Some(u) = feed.update() {
             if updates.send(u).is_err() {
@@ -663,5 +704,61 @@ pub fn worker(
             }
             wake();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn husky() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../shared/data/husky-imu-odom/test1_ros2.mcap")
+    }
+
+    #[test]
+    fn the_timeline_goes_into_what_has_been_read_while_the_rest_is_read() {
+        let mut feed = ReplayFeed::open(&husky()).expect("the Husky recording opens");
+        let mut seen: Vec<(f64, f64)> = Vec::new();
+        feed.read(&mut |feed| {
+            if seen.is_empty() {
+                // The inspector takes the cursor back to the start at the first update, and
+                // asks to play while there: it must stay with what was asked, not the reading.
+                feed.control(Control::Seek(0.0));
+            }
+            seen.push((feed.cursor_s, feed.read_s));
+            true
+        });
+        assert!(!seen.is_empty(), "the first message gave an update");
+        assert!(seen.iter().all(|&(cursor, _)| cursor == 0.0), "{seen:?}");
+        assert!(feed.done_reading && feed.read_s > 60.0, "{}", feed.read_s);
+        assert_eq!(
+            feed.cursor_s, 0.0,
+            "the end of reading leaves the cursor where it was put"
+        );
+        let shown = feed.update().expect("an update for the cursor");
+        assert_eq!(shown.time_s, 0.0);
+        // Playing from there moves on; a seek to the end stops at the end.
+        feed.control(Control::Speed(10.0));
+        feed.play(1.0);
+        assert!((feed.cursor_s - 10.0).abs() < 1e-9, "{}", feed.cursor_s);
+        feed.control(Control::Seek(1e9));
+        assert_eq!(feed.cursor_s, feed.duration_s);
+    }
+
+    #[test]
+    fn while_following_the_reading_a_speed_does_not_start_playing_behind_it() {
+        let mut feed = ReplayFeed::open(&husky()).expect("the Husky recording opens");
+        let mut calls = 0;
+        feed.read(&mut |feed| {
+            calls += 1;
+            // The window's first speed (the simulated source's setting) arrives while reading.
+            feed.control(Control::Speed(1.0));
+            assert!(!feed.playing && feed.follow_reading);
+            assert_eq!(feed.cursor_s, feed.read_s);
+            true
+        });
+        assert!(calls > 0);
+        assert_eq!(feed.cursor_s, feed.read_s, "the review starts at the end");
     }
 }

@@ -143,8 +143,8 @@ fn clock(t: f64) -> String {
     format!("{:02}:{:04.1}", (t / 60.0).floor(), t % 60.0)
 }
 
-/// The bar: reading progress while the file is read, then play or pause, speed, the scrub
-/// slider and the cursor's time.
+/// The bar: reading progress while the file is read; play or pause, speed, the scrub slider
+/// (while reading, it goes as far as what has been read) and the cursor's time.
 pub fn timeline_ui(ui: &mut egui::Ui, s: &ReplayStatus) -> Option<TimelineAction> {
     let mut action = None;
     ui.horizontal(|ui| {
@@ -157,15 +157,16 @@ pub fn timeline_ui(ui: &mut egui::Ui, s: &ReplayStatus) -> Option<TimelineAction
             ui.label("reading");
             ui.add(
                 egui::ProgressBar::new(fraction)
-                    .desired_width(ui.available_width().min(600.0))
+                    .desired_width(220.0)
                     .text(format!(
                         "{} of {} ({:.0} %)",
                         clock(s.read_s),
                         clock(s.duration_s),
                         fraction * 100.0
                     )),
-            );
-            return;
+            )
+            .on_hover_text("the timeline goes anywhere in what has been read so far");
+            ui.separator();
         }
         if s.playing {
             if ui.button("pause").clicked() {
