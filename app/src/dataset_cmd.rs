@@ -13,6 +13,7 @@ use std::path::Path;
 use anyhow::Context;
 use rayon::prelude::*;
 use sitescan_core::bev::{BevScale, Image8, PixelFormat};
+use sitescan_core::detect::yolo::max_pool_rgb8;
 
 use crate::eval_cmd::survey_site;
 
@@ -26,26 +27,19 @@ pub struct DatasetSummary {
     pub size_px: u32,
 }
 
-/// `src` (RGB) max-pooled to `size` x `size`.
+/// `src` (RGB) max-pooled to `size` x `size` (the YOLO detector pools a BEV the same way).
 fn max_pool(src: &Image8, size: u32) -> Image8 {
-    let (w, h) = (src.width_px as usize, src.height_px as usize);
-    let n = size as usize;
-    let mut pixels = vec![0u8; n * n * 3];
-    for row in 0..h {
-        let r = row * n / h;
-        for col in 0..w {
-            let c = col * n / w;
-            for k in 0..3 {
-                let (o, i) = ((r * n + c) * 3 + k, (row * w + col) * 3 + k);
-                pixels[o] = pixels[o].max(src.pixels[i]);
-            }
-        }
-    }
     Image8 {
         width_px: size,
         height_px: size,
         format: PixelFormat::Rgb8,
-        pixels,
+        pixels: max_pool_rgb8(
+            &src.pixels,
+            src.width_px as usize,
+            src.height_px as usize,
+            size as usize,
+            size as usize,
+        ),
     }
 }
 

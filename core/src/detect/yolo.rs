@@ -18,7 +18,7 @@ use tract_onnx::tract_hir::infer::Factoid;
 use tract_onnx::tract_hir::internal::DimLike;
 
 pub use decode::{PixelBox, YoloLayout};
-pub use letterbox::{Letterbox, letterbox_rgb8};
+pub use letterbox::{Letterbox, letterbox_rgb8, max_pool_rgb8};
 
 use super::{DetectError, DetectInput, Detection, DetectionClass, Detector};
 use crate::types::Footprint;
@@ -42,6 +42,11 @@ pub struct YoloConfig {
     /// Height above ground at full red in the composite; the BEV's `BevScale::max_height_m`
     /// the model was trained with. Default 10 m.
     pub max_height_m: f32,
+    /// A BEV larger than the model input is first max-pooled to fit it (keeping its aspect),
+    /// as `sitescan sim dataset` makes its training images, so that a tube still lights its
+    /// pixel; the letterbox then only pads. False: the letterbox's bilinear resize alone (as
+    /// ultralytics does with photos). Default true.
+    pub max_pool: bool,
 }
 
 impl Default for YoloConfig {
@@ -53,6 +58,7 @@ impl Default for YoloConfig {
             input_size_px: (640, 640),
             scaffold_label: Some(0),
             max_height_m: 10.0,
+            max_pool: true,
         }
     }
 }
@@ -349,12 +355,36 @@ impl Detector for YoloDetector {
     fn detect(&mut self, input: &DetectInput) -> Result<Vec<Detection>, DetectError> {
         input.validate()?;
         let rgb = composite_rgb8(input, self.config.max_height_m);
-        let boxes = self
-            .detect_rgb8(&rgb, input.width, input.height)
+        let (w, h) = (input.width, input.height);
+        let scale =
+            (self.input_width_px as f64 / w as f64).min(self.input_height_px as f64 / h as f64);
+        let pooled = (self.config.max_pool && scale < 1.0).then(|| {
+            let (pw, ph) = (
+                ((w as f64 * scale).round() as usize).clamp(1, self.input_width_px),
+                ((h as f64 * scale).round() as usize).clamp(1, self.input_height_px),
+            );
+            (max_pool_rgb8(&rgb, w, h, pw, ph), pw, ph)
+        });
+        let (image, iw, ih) = match &pooled {
+            Some((p, pw, ph)) => (p.as_slice(), *pw, *ph),
+            None => (rgb.as_slice(), w, h),
+        };
+        let (sx, sy) = (w as f32 / iw as f32, h as f32 / ih as f32);
+        let boxes: Vec<PixelBox> = self
+            .detect_rgb8(image, iw, ih)
             .map_err(|e| DetectError::Detector {
                 detector: "yolo".into(),
                 detail: e.to_string(),
-            })?;
+            })?
+            .into_iter()
+            .map(|b| PixelBox {
+                x0_px: b.x0_px * sx,
+                y0_px: b.y0_px * sy,
+                x1_px: b.x1_px * sx,
+                y1_px: b.y1_px * sy,
+                ..b
+            })
+            .collect();
         Ok(boxes
             .iter()
             .map(|b| Detection {

@@ -117,9 +117,55 @@ pub fn letterbox_rgb8(
     (nchw, lb)
 }
 
+/// `src` (RGB, `width_px * height_px * 3` bytes) max-pooled to `out_width_px x out_height_px`:
+/// each output pixel is the channel-wise max of the source pixels that fall in it (source pixel
+/// (col, row) goes to (col * out_w / w, row * out_h / h)), so a tube one source pixel wide still
+/// lights its output pixel. What `sitescan sim dataset` makes its training images with.
+pub fn max_pool_rgb8(
+    src: &[u8],
+    width_px: usize,
+    height_px: usize,
+    out_width_px: usize,
+    out_height_px: usize,
+) -> Vec<u8> {
+    let (ow, oh) = (out_width_px.max(1), out_height_px.max(1));
+    let mut out = vec![0u8; ow * oh * 3];
+    for row in 0..height_px {
+        let r = row * oh / height_px.max(1);
+        for col in 0..width_px {
+            let c = col * ow / width_px.max(1);
+            let (o, i) = ((r * ow + c) * 3, (row * width_px + col) * 3);
+            if let (Some(dst), Some(px)) = (out.get_mut(o..o + 3), src.get(i..i + 3)) {
+                for k in 0..3 {
+                    dst[k] = dst[k].max(px[k]);
+                }
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_one_pixel_tube_still_lights_its_pixel_after_pooling() {
+        // 1200 x 1200 px with one lit column (x = 601) and one lit pixel, pooled to 320.
+        let n = 1200;
+        let mut src = vec![0u8; n * n * 3];
+        for row in 0..n {
+            src[(row * n + 601) * 3] = 200;
+        }
+        src[(7 * n + 9) * 3 + 2] = 90;
+        let out = max_pool_rgb8(&src, n, n, 320, 320);
+        assert_eq!(out.len(), 320 * 320 * 3);
+        let col = 601 * 320 / n;
+        assert!((0..320).all(|r| out[(r * 320 + col) * 3] == 200));
+        assert_eq!(out[(320 + 2) * 3 + 2], 90);
+        let lit = out.chunks(3).filter(|p| p[0] > 0).count();
+        assert_eq!(lit, 320, "the column and nothing else");
+    }
 
     #[test]
     fn a_wide_image_is_centred_with_gray_bars_above_and_below() {
