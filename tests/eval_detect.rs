@@ -90,6 +90,37 @@ fn an_onnx_model_runs_through_the_whole_evaluation() {
 }
 
 #[test]
+fn the_shipped_bev_model_finds_the_scaffolds_of_sites_it_was_not_trained_on() {
+    // assets/models/sitescan-bev-yolov8n-320.onnx was trained on sites 200-499 only.
+    let model = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../assets/models/sitescan-bev-yolov8n-320.onnx"
+    );
+    let out = sitescan(&[
+        "eval",
+        "detect",
+        "--sites",
+        "0..2",
+        "--detector",
+        &format!("onnx:{model}"),
+        "--min-score",
+        "0.5",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_slice(&out.stdout).expect("the report is JSON");
+    for key in ["precision", "recall", "f1"] {
+        let v = report[key].as_f64().unwrap_or(0.0);
+        assert!(v >= 0.8, "{key} = {v}: {report}");
+    }
+}
+
+#[test]
 fn sim_dataset_writes_the_yolo_layout_with_normalised_labels() {
     let dir = common::scratch_dir("sim_dataset");
     let out = sitescan(&[

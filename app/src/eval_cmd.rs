@@ -28,8 +28,23 @@ use sitescan_core::types::{Footprint, Time};
 #[derive(Debug, Clone, PartialEq)]
 pub enum DetectorChoice {
     Geometric,
-    /// A YOLO ONNX model (`onnx:PATH`).
-    Onnx(PathBuf),
+    /// A YOLO ONNX model (`onnx:PATH`), keeping boxes scored above `min_score`.
+    Onnx {
+        path: PathBuf,
+        min_score: f32,
+    },
+}
+
+impl DetectorChoice {
+    /// The same choice with an ONNX model's least kept score set (no effect on `geometric`).
+    pub fn with_min_score(self, score: Option<f32>) -> DetectorChoice {
+        match (self, score) {
+            (DetectorChoice::Onnx { path, .. }, Some(min_score)) => {
+                DetectorChoice::Onnx { path, min_score }
+            }
+            (choice, _) => choice,
+        }
+    }
 }
 
 impl std::str::FromStr for DetectorChoice {
@@ -38,7 +53,10 @@ impl std::str::FromStr for DetectorChoice {
         match s {
             "geometric" => Ok(DetectorChoice::Geometric),
             _ => match s.strip_prefix("onnx:") {
-                Some(path) if !path.is_empty() => Ok(DetectorChoice::Onnx(PathBuf::from(path))),
+                Some(path) if !path.is_empty() => Ok(DetectorChoice::Onnx {
+                    path: PathBuf::from(path),
+                    min_score: YoloConfig::default().confidence,
+                }),
                 _ => Err(format!(
                     "unknown detector `{s}`: expected `geometric` or `onnx:PATH`"
                 )),
@@ -176,8 +194,12 @@ impl Planes {
 pub fn make_detector(choice: &DetectorChoice) -> anyhow::Result<Box<dyn Detector>> {
     match choice {
         DetectorChoice::Geometric => Ok(Box::new(GeometricDetector::default())),
-        DetectorChoice::Onnx(path) => {
-            let detector = YoloDetector::load(path, YoloConfig::default())
+        DetectorChoice::Onnx { path, min_score } => {
+            let config = YoloConfig {
+                confidence: *min_score,
+                ..YoloConfig::default()
+            };
+            let detector = YoloDetector::load(path, config)
                 .with_context(|| format!("detector onnx:{}", path.display()))?;
             Ok(Box::new(detector))
         }
@@ -357,7 +379,9 @@ pub fn evaluate(
     Ok(EvalReport {
         detector: match choice {
             DetectorChoice::Geometric => "geometric".to_string(),
-            DetectorChoice::Onnx(p) => format!("onnx:{}", p.display()),
+            DetectorChoice::Onnx { path, min_score } => {
+                format!("onnx:{} (min score {min_score})", path.display())
+            }
         },
         sites: results.len(),
         scaffolds: counts.true_positives + counts.false_negatives,

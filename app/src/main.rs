@@ -322,6 +322,9 @@ enum EvalCommand {
         /// candidates as JSON) into this folder.
         #[arg(long, value_name = "DIR")]
         bev_dir: Option<PathBuf>,
+        /// For an `onnx:` detector: keep boxes scored above this (default 0.25).
+        #[arg(long, value_name = "SCORE")]
+        min_score: Option<f32>,
     },
 }
 
@@ -360,9 +363,14 @@ fn main() -> ExitCode {
                     detector,
                     json,
                     bev_dir,
+                    min_score,
                 },
-        }) => eval_cmd::evaluate(sites, &detector, bev_dir.as_deref())
-            .and_then(|report| eval_cmd::print_report(&report, json)),
+        }) => eval_cmd::evaluate(
+            sites,
+            &detector.with_min_score(min_score),
+            bev_dir.as_deref(),
+        )
+        .and_then(|report| eval_cmd::print_report(&report, json)),
         Some(Command::Run {
             seed,
             config,
