@@ -11,6 +11,17 @@ fn sitescan(args: &[&str]) -> std::process::Output {
         .expect("sitescan runs")
 }
 
+/// `sitescan eval detect ARGS --json`: the report, after checking that it succeeded.
+fn eval_detect_json(args: &[&str]) -> serde_json::Value {
+    let out = sitescan(&[&["eval", "detect"], args, &["--json"]].concat());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("the report is JSON")
+}
+
 #[test]
 fn eval_detect_json_has_the_documented_keys_and_sane_values() {
     let out = sitescan(&["eval", "detect", "--sites", "0..2", "--json"]);
@@ -69,22 +80,7 @@ fn an_onnx_model_runs_through_the_whole_evaluation() {
         env!("CARGO_MANIFEST_DIR"),
         "/../tests/data/yolo/yolov5n-320.onnx"
     );
-    let out = sitescan(&[
-        "eval",
-        "detect",
-        "--sites",
-        "0",
-        "--detector",
-        &format!("onnx:{model}"),
-        "--json",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: serde_json::Value =
-        serde_json::from_slice(&out.stdout).expect("the report is JSON");
+    let report = eval_detect_json(&["--sites", "0", "--detector", &format!("onnx:{model}")]);
     assert_eq!(report["sites"].as_u64(), Some(1));
     assert!(report["scaffolds"].as_u64().is_some_and(|n| n > 0));
 }
@@ -96,24 +92,14 @@ fn the_shipped_bev_model_finds_the_scaffolds_of_sites_it_was_not_trained_on() {
         env!("CARGO_MANIFEST_DIR"),
         "/../assets/models/sitescan-bev-yolov8n-320.onnx"
     );
-    let out = sitescan(&[
-        "eval",
-        "detect",
+    let report = eval_detect_json(&[
         "--sites",
         "0..2",
         "--detector",
         &format!("onnx:{model}"),
         "--min-score",
         "0.5",
-        "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: serde_json::Value =
-        serde_json::from_slice(&out.stdout).expect("the report is JSON");
     for key in ["precision", "recall", "f1"] {
         let v = report[key].as_f64().unwrap_or(0.0);
         assert!(v >= 0.8, "{key} = {v}: {report}");
