@@ -14,9 +14,13 @@
 //! 2. Obstacle: a point between `step_height_m` and `body_top_m` above the local ground (what
 //!    the body would hit; lower is stepped over, higher, such as a scaffold deck, is walked
 //!    under).
-//! 3. Step: two 4-neighbours that both have their own ground differ by more than
+//! 3. Roofed: seen ground with a point between `body_top_m` and `roof_below_m` above it (a
+//!    ceiling, a door's lintel, a scaffold's deck, a tree's crown). The body would fit, but the
+//!    robot's centre does not go there: it keeps the dog out of buildings (through their doors)
+//!    and from under structures it cannot see the top of. Not an obstacle for clearance.
+//! 4. Step: two 4-neighbours that both have their own ground differ by more than
 //!    `step_height_m` (a kerb, a pit's edge, a pallet whose top is all the sensor saw).
-//! 4. Unknown: no point at body height or below within `seen_gap_m` (the sensor never looked).
+//! 5. Unknown: no point at body height or below within `seen_gap_m` (the sensor never looked).
 //!    [`UnknownPolicy`] says whether such cells are forbidden or cost more; within
 //!    `robot_blind_radius_m` of the robot they are allowed (the LiDAR cannot see the ground
 //!    right under the robot).
@@ -24,7 +28,7 @@
 //! Clearance: the exact Euclidean distance from the cell's centre to the nearest obstacle or
 //! step cell, less half a cell (the obstacle's point may lie anywhere in its cell), so it never
 //! overstates. A cell is traversable when its clearance is at least `robot_radius_m` (the
-//! inflation by the robot's footprint) and it is not forbidden unknown space.
+//! inflation by the robot's footprint) and it is neither roofed nor forbidden unknown space.
 
 use nalgebra::Point2;
 
@@ -62,6 +66,11 @@ pub struct TraversabilityParams {
     /// Points higher than this above the ground pass over the robot. 1.0 m: the dog's body top
     /// is at 0.6 m, its LiDAR on top at 0.75 m, and it tilts in its scanning motion.
     pub body_top_m: f64,
+    /// A point between `body_top_m` and this above the ground makes its cell roofed (see the
+    /// module doc). 4.0 m: over a storey's ceiling (2.6-3.5 m) and a door's lintel (2.3 m),
+    /// under what stands clear of a site (crane booms, power lines). Equal to `body_top_m`:
+    /// nothing is roofed.
+    pub roof_below_m: f64,
     /// The robot as a disc: the inflation radius. 0.4 m: the dog's body (half extents
     /// 0.35 m x 0.15 m) fits a disc of 0.38 m at any heading.
     pub robot_radius_m: f64,
@@ -81,6 +90,7 @@ impl Default for TraversabilityParams {
             cell_m: 0.1,
             step_height_m: 0.10,
             body_top_m: 1.0,
+            roof_below_m: 4.0,
             robot_radius_m: 0.4,
             unknown: UnknownPolicy::Forbid,
             seen_gap_m: 0.5,
@@ -107,6 +117,13 @@ impl TraversabilityParams {
                 "step_height_m",
                 self.step_height_m,
                 "must be in 0..body_top_m",
+            );
+        }
+        if !(self.roof_below_m.is_finite() && self.roof_below_m >= self.body_top_m) {
+            return bad(
+                "roof_below_m",
+                self.roof_below_m,
+                "must be finite and >= body_top_m",
             );
         }
         if !(self.robot_radius_m.is_finite() && self.robot_radius_m >= 0.0) {
@@ -138,6 +155,9 @@ pub enum CellClass {
     Obstacle,
     /// The ground jumps by more than a step to a neighbour.
     Step,
+    /// Seen, nothing at body height, but something overhead below `roof_below_m` (indoors,
+    /// under a deck or a crown): not stood on, no obstacle to the body.
+    Roofed,
     /// Never seen (see [`UnknownPolicy`]).
     Unknown,
 }
@@ -248,7 +268,9 @@ impl TraversabilityGrid {
             .collect();
         // Pass 2: points at body height, and which cells were seen at all.
         let (step, top) = (params.step_height_m as f32, params.body_top_m as f32);
+        let roof = params.roof_below_m as f32;
         let mut class = vec![CellClass::Unknown; n];
+        let mut roofed = vec![false; n];
         for chunk in map.chunks() {
             for p in &chunk.positions_m {
                 let Some(i) = cell_of(p) else { continue };
@@ -257,7 +279,14 @@ impl TraversabilityGrid {
                     class[i] = CellClass::Obstacle;
                 } else if above <= top && class[i] == CellClass::Unknown {
                     class[i] = CellClass::Free;
+                } else if above > top && above <= roof {
+                    roofed[i] = true;
                 }
+            }
+        }
+        for (k, &r) in class.iter_mut().zip(&roofed) {
+            if r && matches!(*k, CellClass::Free | CellClass::Unknown) {
+                *k = CellClass::Roofed;
             }
         }
         // Steps between 4-neighbours with ground of their own.
@@ -399,9 +428,11 @@ impl TraversabilityGrid {
         self.unknown_factor[cell]
     }
 
-    /// Whether the robot may stand in the cell: clearance at least its radius, not forbidden.
+    /// Whether the robot may stand in the cell: clearance at least its radius, not roofed, not
+    /// forbidden.
     pub fn is_traversable(&self, cell: usize) -> bool {
         f64::from(self.clearance_m[cell]) >= self.params.robot_radius_m
+            && self.class[cell] != CellClass::Roofed
             && self.unknown_factor[cell].is_finite()
     }
 
@@ -409,6 +440,37 @@ impl TraversabilityGrid {
     pub fn traversable_at(&self, point_in_map: Point2<f64>) -> bool {
         self.cell_of(point_in_map)
             .is_some_and(|c| self.is_traversable(c))
+    }
+
+    /// The centre of the traversable cell nearest to `point_in_map` within `radius_m` (the point
+    /// itself when the robot may stand there); None when there is none.
+    pub fn nearest_traversable(
+        &self,
+        point_in_map: Point2<f64>,
+        radius_m: f64,
+    ) -> Option<Point2<f64>> {
+        if self.traversable_at(point_in_map) {
+            return Some(point_in_map);
+        }
+        let cell_m = self.params.cell_m;
+        let reach = (radius_m / cell_m).ceil() as i64;
+        let c0 = ((point_in_map.x - self.origin_in_map.x) / cell_m).floor() as i64;
+        let r0 = ((point_in_map.y - self.origin_in_map.y) / cell_m).floor() as i64;
+        let mut best: Option<(f64, Point2<f64>)> = None;
+        for r in (r0 - reach).max(0)..(r0 + reach + 1).min(self.rows as i64) {
+            for c in (c0 - reach).max(0)..(c0 + reach + 1).min(self.cols as i64) {
+                let i = r as usize * self.cols + c as usize;
+                if !self.is_traversable(i) {
+                    continue;
+                }
+                let p = self.center_in_map(i);
+                let d = (p - point_in_map).norm();
+                if d <= radius_m && best.is_none_or(|(bd, _)| d < bd) {
+                    best = Some((d, p));
+                }
+            }
+        }
+        best.map(|(_, p)| p)
     }
 
     /// The 8-neighbours of a cell inside the grid, with the step length in cells (1 or sqrt 2).

@@ -20,17 +20,55 @@ fn a_wall_is_an_obstacle_and_its_clearance_grows_away_from_it() {
 }
 
 #[test]
-fn low_clutter_is_stepped_over_and_a_deck_is_walked_under() {
-    let mut pts = ground(0.0, 0.0, 6.0, 6.0);
-    // A 5 cm plank on the ground and a deck 2 m up.
+fn low_clutter_is_stepped_over_a_low_deck_roofs_its_cells_and_a_high_one_is_walked_under() {
+    let mut pts = ground(0.0, 0.0, 8.0, 6.0);
+    // A 5 cm plank on the ground, a deck 2 m up and a boom 5 m up.
     pts.extend(plane(1.0, 1.0, 2.0, 1.2, 0.05, STEP_M));
     pts.extend(plane(3.0, 3.0, 5.0, 5.0, 2.0, STEP_M));
+    pts.extend(plane(6.0, 3.0, 7.0, 5.0, 5.0, STEP_M));
     let grid = grid_of(&map_of(&pts), (0.5, 0.5));
-    for (x, y) in [(1.5, 1.1), (4.0, 4.0)] {
-        let c = grid.cell_of(p((x, y))).unwrap();
-        assert_ne!(grid.class(c), CellClass::Obstacle, "({x}, {y})");
-        assert!(grid.is_traversable(c), "({x}, {y})");
+    let at = |x, y| grid.cell_of(p((x, y))).unwrap();
+    for (x, y) in [(1.5, 1.1), (6.5, 4.0)] {
+        assert_ne!(grid.class(at(x, y)), CellClass::Obstacle, "({x}, {y})");
+        assert!(grid.is_traversable(at(x, y)), "({x}, {y})");
     }
+    let under_deck = at(4.0, 4.0);
+    assert_eq!(grid.class(under_deck), CellClass::Roofed);
+    assert!(!grid.is_traversable(under_deck), "not stood under a deck");
+    // A roof is no obstacle to the body: right beside the deck the clearance is the open space's.
+    assert!(grid.clearance_m(at(2.9, 4.0)) > 2.0);
+    assert!(grid.traversable_at(p((2.9, 4.0))));
+}
+
+#[test]
+fn a_doorway_under_a_lintel_is_closed_and_an_open_gap_is_not() {
+    // A wall along y = 3 from x = 0 to 10 with a 1.4 m gap at x = 4.3..5.7; ground both sides.
+    let door = |lintel: bool| {
+        let mut pts = ground(0.0, 0.0, 10.0, 6.0);
+        pts.extend(wall(0.0, 3.0, 4.3, 3.0, 3.0));
+        pts.extend(wall(5.7, 3.0, 10.0, 3.0, 3.0));
+        if lintel {
+            // The underside of the wall above the door, 2.3 m up, 0.3 m deep.
+            pts.extend(plane(4.3, 2.85, 5.7, 3.15, 2.3, STEP_M));
+        }
+        let map = map_of(&pts);
+        // The grid over the ground alone, so that no way leads round the wall's ends.
+        let params = TraversabilityParams::default();
+        let grid = TraversabilityGrid::build_in(
+            &map,
+            p((5.0, 1.0)),
+            p((0.0, 0.0)),
+            p((10.0, 6.0)),
+            &params,
+        )
+        .unwrap();
+        grid.reachable_from(p((5.0, 1.0)))[grid.cell_of(p((5.0, 5.0))).unwrap()]
+    };
+    assert!(door(false), "a 1.4 m gap is wide enough for the dog");
+    assert!(
+        !door(true),
+        "the same gap under a lintel is a door: the dog stays out"
+    );
 }
 
 #[test]
