@@ -40,6 +40,17 @@ impl MissionRoi {
     }
 }
 
+/// In which order the mission visits the viewpoints it knows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TourOrder {
+    /// [`crate::plan::plan_tour`]: nearest neighbour, 2-opt, or-opt (never longer than seed 0's).
+    Planned,
+    /// Seed 0's: the nearest viewpoint by path, each time ([`crate::plan::nearest_first`]). The
+    /// baseline `sitescan run` measures against.
+    NearestFirst,
+}
+
 /// Settings of a [`super::Mission`]. Missing keys take the defaults (`#[serde(default)]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -56,6 +67,14 @@ pub struct MissionConfig {
     /// Visit detected scaffolds before an inspector approved them (seed 0's behaviour); false:
     /// only approved ones are visited, detected ones wait.
     pub visit_unapproved: bool,
+    /// Map the whole region before the first scan: frontiers until none is reachable, then the
+    /// tour over every scaffold found, planned knowing them and their whole footprints (no
+    /// walking back to one found late or grown since). Default false, seed 0's Fig. 6 (each
+    /// scaffold as soon as it is known): on sites 0 and 1 the survey alone walked 220-240 m,
+    /// about 70 % of a whole interleaved mission there, before the first scans.
+    pub survey_first: bool,
+    /// The order of visits. Default [`TourOrder::Planned`].
+    pub tour_order: TourOrder,
     /// Length of the scanning motion (seed 0: 10 s of roll and pitch).
     pub scan_duration_s: f64,
     /// The robot has arrived when its latest pose is this close to the target. 0.3 m: under the
@@ -90,6 +109,8 @@ impl Default for MissionConfig {
             detect_new_area_m2: 25.0,
             detect_period_s: 1.0,
             visit_unapproved: true,
+            survey_first: false,
+            tour_order: TourOrder::Planned,
             scan_duration_s: 10.0,
             arrival_tolerance_m: 0.3,
             blocked_check_period_s: 1.0,

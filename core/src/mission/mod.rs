@@ -23,7 +23,7 @@ mod types;
 #[cfg(test)]
 mod tests;
 
-pub use config::{MissionConfig, MissionRoi};
+pub use config::{MissionConfig, MissionRoi, TourOrder};
 pub use journal::{
     Decision, JournalEntry, JournalError, JournalWriter, ReplayInput, parse_journal, to_json_line,
 };
@@ -86,8 +86,10 @@ pub struct Mission {
     planned: Vec<Viewpoint>,
     /// Viewpoints scanned, by scaffold.
     scanned_at: Vec<(u32, Point2<f64>)>,
-    /// Where and since when the robot last made progress along its route.
-    progress: Option<(Time, Point2<f64>)>,
+    /// Since when and where the robot last made progress, and towards which target (a new
+    /// route to the same target keeps the clock running: replans every second must not hide a
+    /// robot that stands still).
+    progress: Option<(Time, Point2<f64>, Point2<f64>)>,
     /// Targets the robot stalled on, and how often.
     stalls: Vec<(Point2<f64>, u32)>,
     /// Viewpoints given up after stalls (not planned again), by scaffold.
@@ -95,6 +97,8 @@ pub struct Mission {
     /// Frontier targets already walked to (not chosen again).
     explored: Vec<Point2<f64>>,
     initial_scan_done: bool,
+    /// With `survey_first`: no frontier was left once, the tour may begin.
+    survey_done: bool,
     /// When the current scanning motion began.
     scan_started: Option<Time>,
     teleop: Option<TeleopState>,
@@ -145,6 +149,7 @@ impl Mission {
             stalls: Vec::new(),
             skipped: Vec::new(),
             initial_scan_done: false,
+            survey_done: false,
             scan_started: None,
             teleop: None,
             failed_at_version: None,
@@ -355,10 +360,16 @@ impl Mission {
             }
     }
 
-    /// Whether a viewpoint of scaffold `id` at `p` was scanned already.
+    /// Whether the robot scanned this viewpoint's part of the face already, from here or from
+    /// anywhere that sees the part as well ([`Viewpoint::seen_from`]), for this scaffold or
+    /// another: the OS1 sees all round and the scanning motion only rolls and pitches, so a
+    /// scan covers every face in view. A footprint that grew gets viewpoints a little off the
+    /// ones scanned; a fragment's lie on its run's face; neither sends the robot back.
     fn viewpoint_done(&self, v: &Viewpoint) -> bool {
-        self.scanned_at.iter().any(|(id, p)| {
-            *id == v.scaffold_id && (p - v.position_in_map).norm() <= planning::SAME_VIEWPOINT_M
+        let incidence = self.config.scan_points.max_incidence_rad;
+        self.scanned_at.iter().any(|(_, p)| {
+            (p - v.position_in_map).norm() <= planning::SAME_VIEWPOINT_M
+                || v.seen_from(*p, incidence)
         })
     }
 

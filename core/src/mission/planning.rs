@@ -8,10 +8,10 @@
 
 use nalgebra::Point2;
 
-use super::Mission;
+use super::{Mission, TourOrder};
 use crate::plan::{
     CellClass, CostField, PlanError, TraversabilityGrid, Uncovered, Viewpoint, astar,
-    distance_matrix, first_blocked, plan_tour, scan_points, smooth,
+    distance_matrix, first_blocked, nearest_first, plan_tour, plan_tour_from, scan_points, smooth,
 };
 
 /// Two viewpoints of one scaffold this close are the same place (a replan after the footprint
@@ -24,6 +24,16 @@ const ESCAPE_RADIUS_M: f64 = 1.0;
 /// A frontier this close to one walked to before is not chosen again. 2 m: the robot saw what
 /// there was to see around it.
 const EXPLORED_RADIUS_M: f64 = 2.0;
+/// A robot on its way to a viewpoint keeps it first unless a fresh tour is shorter by more than
+/// this. 3 m, three seconds of walking: replans come every few seconds while scaffolds refine,
+/// and tours that differ by less are the same tour reshuffled; turning the robot round for
+/// them costs more than they save.
+const KEEP_TARGET_SLACK_M: f64 = 3.0;
+/// The first leg of a tour is at most this many times the nearest viewpoint's path length
+/// (plus [`NEAR_SLACK_M`]). 1.5 with 3 m: the robot may pass over the nearest for one a few
+/// metres farther that starts a better tour, never for one across the site.
+const NEAR_FACTOR: f64 = 1.5;
+const NEAR_SLACK_M: f64 = 3.0;
 
 /// Where the robot is walking to.
 #[derive(Debug, Clone, PartialEq)]
@@ -31,6 +41,16 @@ pub(super) enum Target {
     Viewpoint(Viewpoint),
     Goal(Point2<f64>),
     Frontier(Point2<f64>),
+}
+
+impl Target {
+    /// Where the robot is to stand, map frame.
+    pub fn position(&self) -> Point2<f64> {
+        match self {
+            Target::Viewpoint(v) => v.position_in_map,
+            Target::Goal(g) | Target::Frontier(g) => *g,
+        }
+    }
 }
 
 /// A target and the smoothed path to it.
@@ -80,8 +100,14 @@ impl Mission {
     }
 
     /// Viewpoints of the scaffolds to visit (seed 0, Eq. 1 per viewpoint), the ones not scanned
-    /// yet ordered by [`plan_tour`] over the obstacle-aware distance matrix.
-    pub(super) fn tour_plan(&self, robot: Point2<f64>) -> Result<TourPlan, PlanError> {
+    /// yet ordered by [`plan_tour`] over the obstacle-aware distance matrix. `heading_to`: the
+    /// viewpoint the robot is on its way to, kept first unless the fresh tour is shorter by more
+    /// than [`KEEP_TARGET_SLACK_M`].
+    pub(super) fn tour_plan(
+        &self,
+        robot: Point2<f64>,
+        heading_to: Option<&Viewpoint>,
+    ) -> Result<TourPlan, PlanError> {
         let grid = self.grid_ref()?;
         let reachable = grid.reachable_from(robot);
         let scaffolds: Vec<_> = self
@@ -101,7 +127,28 @@ impl Mission {
         let field = CostField::new(grid, &self.config.path_cost);
         let points: Vec<Point2<f64>> = todo.iter().map(|v| v.position_in_map).collect();
         let matrix = distance_matrix(&field, robot, &points)?;
-        let tour = plan_tour(&matrix);
+        if self.config.tour_order == TourOrder::NearestFirst {
+            let tour = nearest_first(&matrix);
+            return Ok(TourPlan {
+                tour: tour.order.iter().map(|&i| todo[i]).collect(),
+                all: plan.viewpoints,
+                uncovered: plan.uncovered,
+                tour_length_m: tour.length_m,
+            });
+        }
+        let mut tour = near_first_tour(&matrix);
+        let same = |v: &Viewpoint, h: &Viewpoint| {
+            v.scaffold_id == h.scaffold_id
+                && (v.position_in_map - h.position_in_map).norm() <= SAME_VIEWPOINT_M
+        };
+        if let Some(k) = heading_to.and_then(|h| todo.iter().position(|v| same(v, h))) {
+            let kept = plan_tour_from(&matrix, k);
+            if kept.order.first() == Some(&k)
+                && kept.length_m <= tour.length_m + KEEP_TARGET_SLACK_M
+            {
+                tour = kept;
+            }
+        }
         Ok(TourPlan {
             tour: tour.order.iter().map(|&i| todo[i]).collect(),
             all: plan.viewpoints,
@@ -114,32 +161,10 @@ impl Mission {
     /// the centre of the nearest cell within [`ESCAPE_RADIUS_M`] where it may (the robot steps
     /// out to it first); the robot's position when there is none (planning then says why).
     pub(super) fn plan_origin(&self, robot: Point2<f64>) -> Point2<f64> {
-        let Some(grid) = self.grid.as_ref() else {
-            return robot;
-        };
-        if grid.traversable_at(robot) {
-            return robot;
-        }
-        let Some(cell) = grid.cell_of(robot) else {
-            return robot;
-        };
-        let (c0, r0) = grid.col_row(cell);
-        let reach = (ESCAPE_RADIUS_M / grid.cell_m()).ceil() as usize;
-        let mut best: Option<(f64, Point2<f64>)> = None;
-        for r in r0.saturating_sub(reach)..(r0 + reach + 1).min(grid.rows()) {
-            for c in c0.saturating_sub(reach)..(c0 + reach + 1).min(grid.cols()) {
-                let i = r * grid.cols() + c;
-                if !grid.is_traversable(i) {
-                    continue;
-                }
-                let p = grid.center_in_map(i);
-                let d = (p - robot).norm();
-                if d <= ESCAPE_RADIUS_M && best.is_none_or(|(bd, _)| d < bd) {
-                    best = Some((d, p));
-                }
-            }
-        }
-        best.map_or(robot, |(_, p)| p)
+        self.grid
+            .as_ref()
+            .and_then(|g| g.nearest_traversable(robot, ESCAPE_RADIUS_M))
+            .unwrap_or(robot)
     }
 
     /// The smoothed path from the robot to `goal`: from [`Self::plan_origin`], with the step
@@ -220,6 +245,28 @@ impl Mission {
         }
         Ok(best.map(|(_, p)| p))
     }
+}
+
+/// The planner's tour, its first leg short: of the viewpoints about as near as the nearest
+/// (path length at most [`NEAR_FACTOR`] times the nearest's plus [`NEAR_SLACK_M`]), the one
+/// that starts the shortest tour ([`plan_tour_from`]). A tour that opens with a long leg bets
+/// that the rest of it will still be the plan when the robot gets there; online, with
+/// scaffolds found and footprints growing as it walks, it rarely is, and seed 0's greedy
+/// choice walked less than the free tour on three of the four sites it was measured on.
+fn near_first_tour(matrix: &crate::plan::DistanceMatrix) -> crate::plan::Tour {
+    let points = matrix.nodes().saturating_sub(1);
+    let nearest = (0..points)
+        .map(|i| matrix.get(0, i + 1))
+        .fold(f64::INFINITY, f64::min);
+    if !nearest.is_finite() {
+        return plan_tour(matrix);
+    }
+    let limit = NEAR_FACTOR * nearest + NEAR_SLACK_M;
+    (0..points)
+        .filter(|&i| matrix.get(0, i + 1) <= limit)
+        .map(|i| plan_tour_from(matrix, i))
+        .min_by(|a, b| a.length_m.total_cmp(&b.length_m))
+        .unwrap_or_else(|| plan_tour(matrix))
 }
 
 /// Distance from `p` to the segment `a`-`b`, metres.

@@ -4,7 +4,8 @@
 //!
 //! Owns the autonomy's transitions (and the teleop dead-man, checked on each tick). Choosing
 //! the next target, in order: the operator's goal; the initial scanning motion when nothing is
-//! known yet; the first viewpoint of the tour ([`crate::plan::plan_tour`] over the viewpoints of
+//! known yet; with `survey_first`, the nearest frontier until, once, none is left
+//! (the region is mapped before the tour is planned over it); the first viewpoint of the tour ([`crate::plan::plan_tour`] over the viewpoints of
 //! [`crate::plan::scan_points`] not scanned yet); the nearest frontier; else `Done` (or `Idle`
 //! while detected scaffolds wait for approval). A route is planned again when the map shows it
 //! blocked ([`crate::plan::first_blocked`]), when scaffolds appear or change status, and on
@@ -107,23 +108,23 @@ impl Mission {
             self.choose_next(robot, "no route", out);
             return;
         };
-        let goal = match &route.target {
-            Target::Viewpoint(v) => v.position_in_map,
-            Target::Goal(g) | Target::Frontier(g) => *g,
-        };
+        let goal = route.target.position();
         if (goal - robot).norm() <= self.config.arrival_tolerance_m {
             self.arrived(robot, &route, now, out);
             return;
         }
         let stall_ns = (self.config.stall_timeout_s * 1e9) as i64;
         match self.progress {
-            Some((since, at)) if (robot - at).norm() < PROGRESS_M => {
+            Some((since, at, towards))
+                if (robot - at).norm() < PROGRESS_M
+                    && (towards - goal).norm() <= planning::SAME_VIEWPOINT_M =>
+            {
                 if now - since >= stall_ns {
                     self.stalled(robot, goal, &route.target, out);
                     return;
                 }
             }
-            _ => self.progress = Some((now, robot)),
+            _ => self.progress = Some((now, robot, goal)),
         }
         // The walking check rebuilds the grid at most once per `blocked_check_period_s`: a
         // rebuild reads the whole map, and the map changes with every sweep.
@@ -218,38 +219,50 @@ impl Mission {
         }
     }
 
-    /// Records a viewpoint as scanned, and its scaffold when all of its viewpoints are.
+    /// Records a viewpoint as scanned, and each scaffold all of whose viewpoints are now
+    /// scanned (its own, or another's nearby scan covered them).
     fn finish_scan(&mut self, v: &ViewpointRef, out: &mut Tick) {
         self.scan_started = None;
         self.scanned_at.push((v.scaffold_id, v.position_in_map()));
-        let all_done = self
-            .planned
-            .iter()
-            .filter(|p| p.scaffold_id == v.scaffold_id)
-            .all(|p| self.viewpoint_done(p));
-        if !all_done {
-            return;
-        }
-        if let Ok(change) = self.registry.mark_scanned(v.scaffold_id)
-            && change.from != change.to
-        {
-            out.events.push(Event::ScaffoldStatus(change));
-            self.decide(
-                &mut out.events,
-                Decision::ScaffoldStatus {
-                    scaffold: change.id,
-                    from: Some(change.from),
-                    to: change.to,
-                },
-            );
+        let mut ids: Vec<u32> = self.planned.iter().map(|p| p.scaffold_id).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        // The scanned scaffold first, then any other this scan finished.
+        ids.sort_by_key(|&id| id != v.scaffold_id);
+        for id in ids {
+            let all_done = self
+                .planned
+                .iter()
+                .filter(|p| p.scaffold_id == id)
+                .all(|p| self.viewpoint_done(p));
+            let to_visit = self.registry.get(id).is_some_and(|s| self.to_visit(s));
+            if !all_done || !to_visit {
+                continue;
+            }
+            if let Ok(change) = self.registry.mark_scanned(id)
+                && change.from != change.to
+            {
+                out.events.push(Event::ScaffoldStatus(change));
+                self.decide(
+                    &mut out.events,
+                    Decision::ScaffoldStatus {
+                        scaffold: change.id,
+                        from: Some(change.from),
+                        to: change.to,
+                    },
+                );
+            }
         }
     }
 
     /// Picks the next target (see the module doc) and sends the robot there.
     fn choose_next(&mut self, robot: Point2<f64>, reason: &str, out: &mut Tick) {
         self.replan = None;
-        self.route = None;
-        if let Err(e) = self.try_choose_next(robot, reason, out) {
+        let heading_to = match self.route.take().map(|r| r.target) {
+            Some(Target::Viewpoint(v)) => Some(v),
+            _ => None,
+        };
+        if let Err(e) = self.try_choose_next(robot, reason, heading_to.as_ref(), out) {
             self.failed_at_version = Some(self.map.version());
             self.stop_into(
                 MissionState::Idle,
@@ -263,6 +276,7 @@ impl Mission {
         &mut self,
         robot: Point2<f64>,
         reason: &str,
+        heading_to: Option<&crate::plan::Viewpoint>,
         out: &mut Tick,
     ) -> Result<(), PlanError> {
         if let Some((goal, _yaw)) = self.goal {
@@ -285,7 +299,18 @@ impl Mission {
         }
         self.ensure_grid(robot)?;
         let origin = self.plan_origin(robot);
-        let plan = self.tour_plan(origin)?;
+        if self.config.survey_first && !self.survey_done {
+            if self.explore(
+                robot,
+                origin,
+                &format!("{reason}; surveying the region first"),
+                out,
+            )? {
+                return Ok(());
+            }
+            self.survey_done = true;
+        }
+        let plan = self.tour_plan(origin, heading_to)?;
         self.planned = plan.all;
         if let Some(first) = plan.tour.first().copied() {
             let path = self.path_from_robot(robot, first.position_in_map)?;
@@ -308,16 +333,8 @@ impl Mission {
             self.start_route(Target::Viewpoint(first), path, state, &why, out);
             return Ok(());
         }
-        while let Some(f) = self.frontier(origin)? {
-            match self.path_from_robot(robot, f) {
-                Ok(path) => {
-                    let state = MissionState::Exploring { x_m: f.x, y_m: f.y };
-                    let why = format!("{reason}; exploring");
-                    self.start_route(Target::Frontier(f), path, state, &why, out);
-                    return Ok(());
-                }
-                Err(_) => self.explored.push(f),
-            }
+        if self.explore(robot, origin, &format!("{reason}; exploring"), out)? {
+            return Ok(());
         }
         let waiting: Vec<u32> = self
             .registry
@@ -348,6 +365,27 @@ impl Mission {
         Ok(())
     }
 
+    /// Sends the robot to the nearest frontier it has a path to; false when none is left.
+    fn explore(
+        &mut self,
+        robot: Point2<f64>,
+        origin: Point2<f64>,
+        why: &str,
+        out: &mut Tick,
+    ) -> Result<bool, PlanError> {
+        while let Some(f) = self.frontier(origin)? {
+            match self.path_from_robot(robot, f) {
+                Ok(path) => {
+                    let state = MissionState::Exploring { x_m: f.x, y_m: f.y };
+                    self.start_route(Target::Frontier(f), path, state, why, out);
+                    return Ok(true);
+                }
+                Err(_) => self.explored.push(f),
+            }
+        }
+        Ok(false)
+    }
+
     fn start_route(
         &mut self,
         target: Target,
@@ -367,11 +405,17 @@ impl Mission {
             },
             out,
         );
+        let goal = target.position();
         self.route = Some(Route {
             target,
             path_in_map,
         });
-        self.progress = self.position().map(|p| (self.now, p));
+        let same_target = self
+            .progress
+            .is_some_and(|(_, _, towards)| (towards - goal).norm() <= planning::SAME_VIEWPOINT_M);
+        if !same_target {
+            self.progress = self.position().map(|p| (self.now, p, goal));
+        }
         self.set_state(state, reason, &mut out.events);
     }
 

@@ -43,7 +43,7 @@ pub use cost::{CostField, PathCostParams};
 pub use replan::{Blocked, first_blocked};
 pub use scan_points::{Face, ScanPlan, ScanPointParams, Uncovered, Viewpoint, scan_points};
 pub use smooth::{segment_is_clear, smooth};
-pub use tour::{DistanceMatrix, Tour, distance_matrix, nearest_first, plan_tour};
+pub use tour::{DistanceMatrix, Tour, distance_matrix, nearest_first, plan_tour, plan_tour_from};
 pub use traversability::{CellClass, TraversabilityGrid, TraversabilityParams, UnknownPolicy};
 
 use nalgebra::Point2;

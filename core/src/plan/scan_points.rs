@@ -83,6 +83,27 @@ pub struct Viewpoint {
     pub scan_distance_m: f64,
 }
 
+impl Viewpoint {
+    /// Whether a scan made standing at `from_in_map` sees this viewpoint's part of the face as
+    /// well as standing here would: in front of the part, between 0.9 and 1.5 Eq. 1 distances
+    /// off it (nearer, the top leaves the upper field of view; farther, the planner itself does
+    /// not stand) and at most `max_incidence_rad` off the face's normal. Occlusion is not
+    /// checked, as the planner does not check it for the viewpoint itself.
+    pub fn seen_from(&self, from_in_map: Point2<f64>, max_incidence_rad: f64) -> bool {
+        let towards = nalgebra::Vector2::new(self.yaw_rad.cos(), self.yaw_rad.sin());
+        // The middle of the part: along the view's heading, its distance off the face.
+        let part = self.position_in_map + towards * self.distance_m;
+        let offset = from_in_map - part;
+        let along = -offset.dot(&towards);
+        let across = (offset + towards * along).norm();
+        let d = self.scan_distance_m;
+        let last = DISTANCE_FACTORS[DISTANCE_FACTORS.len() - 1];
+        along >= 0.9 * d
+            && along <= last * d
+            && across <= along * max_incidence_rad.clamp(0.0, 1.5).tan()
+    }
+}
+
 /// A part of a face with no place to stand.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Uncovered {

@@ -195,6 +195,37 @@ pub fn plan_tour(matrix: &DistanceMatrix) -> Tour {
     tour
 }
 
+/// The best tour that visits point `first` first: [`plan_tour`] over the others from there.
+/// What a robot already on its way to `first` compares a fresh plan with. `first` out of range
+/// or unreachable: [`plan_tour`].
+pub fn plan_tour_from(matrix: &DistanceMatrix, first: usize) -> Tour {
+    let n = matrix.nodes();
+    if first + 1 >= n || !matrix.get(0, first + 1).is_finite() {
+        return plan_tour(matrix);
+    }
+    // The matrix seen from `first`: node 0 is `first`, then the other points in order.
+    let others: Vec<usize> = (0..n - 1).filter(|&p| p != first).collect();
+    let node = |k: usize| if k == 0 { first + 1 } else { others[k - 1] + 1 };
+    let lengths = (0..n - 1)
+        .flat_map(|a| (0..n - 1).map(move |b| (a, b)))
+        .map(|(a, b)| matrix.get(node(a), node(b)))
+        .collect();
+    let Some(rest_matrix) = DistanceMatrix::from_lengths(n - 1, lengths) else {
+        return plan_tour(matrix);
+    };
+    let rest = plan_tour(&rest_matrix);
+    let order: Vec<usize> = std::iter::once(first)
+        .chain(rest.order.iter().map(|&k| others[k]))
+        .collect();
+    let mut unreachable: Vec<usize> = rest.unreachable.iter().map(|&k| others[k]).collect();
+    unreachable.sort_unstable();
+    Tour {
+        length_m: matrix.tour_length_m(&order),
+        order,
+        unreachable,
+    }
+}
+
 /// The first reversal of `seq[i..=j]` (i >= 1) that shortens the open tour; applies it.
 fn two_opt(seq: &mut [usize], d: &impl Fn(usize, usize) -> f64) -> bool {
     let m = seq.len();

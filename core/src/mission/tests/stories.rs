@@ -276,3 +276,90 @@ fn a_robot_that_cannot_move_on_gives_its_viewpoints_up_and_the_mission_ends() {
     );
     assert_eq!(run.mission.state(), MissionState::Done, "{reasons:?}");
 }
+
+#[test]
+fn replans_every_second_do_not_hide_a_robot_that_stands_still() {
+    let mut run = Run::new(config(), &[(6.0, 0.0)]);
+    run.run_until(11.0);
+    run.stuck = true;
+    // An inspector (or new detections) asks for a plan every second; each gives the same target.
+    for k in 0..60 {
+        run.command(&format!("r{k}"), Action::Replan);
+        run.run_until(12.0 + k as f64);
+    }
+    assert_eq!(
+        run.mission.skipped_viewpoints().len(),
+        2,
+        "the stall clock ran through the replans: {:?}",
+        run.states()
+    );
+}
+
+#[test]
+fn it_surveys_the_region_before_the_first_scan_unless_told_to_scan_as_it_finds() {
+    // A scaffold on seen ground at x = -6; the ground is unseen beyond x = 2.
+    let first_after_initial_scan = |survey_first: bool| {
+        let config = MissionConfig {
+            survey_first,
+            ..config()
+        };
+        let mut run = Run::with_ground(config, &[(-6.0, 0.0)], 2.0);
+        run.run_until(20.0);
+        let states = run.states();
+        states
+            .iter()
+            .find(|s| !matches!(s, MissionState::InitialScan | MissionState::Idle))
+            .copied()
+    };
+    assert!(
+        matches!(first_after_initial_scan(true), Some(MissionState::Exploring { x_m, .. }) if x_m > 1.5),
+        "{:?}",
+        first_after_initial_scan(true)
+    );
+    assert!(
+        matches!(first_after_initial_scan(false), Some(MissionState::Approaching { viewpoint }) if viewpoint.scaffold_id == 1),
+        "{:?}",
+        first_after_initial_scan(false)
+    );
+}
+
+#[test]
+fn a_scan_from_the_place_of_another_scaffolds_viewpoint_counts_for_it() {
+    // Where one scaffold's +y viewpoint stands (its scan distance off the face).
+    let mut alone = Run::new(config(), &[(5.0, 0.0)]);
+    alone.run_until(15.0);
+    let v = alone
+        .mission
+        .planned_viewpoints()
+        .iter()
+        .map(|p| p.position_in_map.y)
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(v > 1.0 && v < 4.5, "{v}");
+    // Two parallel scaffolds at y = -v and +v: the first's +y viewpoint and the second's -y one
+    // are the same place, (5, 0).
+    let mut run = Run::new(config(), &[(5.0, -v), (5.0, v)]);
+    run.run_until(200.0);
+    let scans = run
+        .states()
+        .iter()
+        .filter(|s| matches!(s, MissionState::Scanning { .. }))
+        .count();
+    assert_eq!(
+        run.mission.state(),
+        MissionState::Done,
+        "{:?}",
+        run.states()
+    );
+    for id in [1, 2] {
+        assert_eq!(
+            run.mission.registry().get(id).unwrap().status,
+            Status::Scanned
+        );
+    }
+    assert_eq!(
+        scans,
+        3,
+        "four viewpoints, two of them one place: {:?}",
+        run.states()
+    );
+}

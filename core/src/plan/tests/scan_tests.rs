@@ -156,3 +156,30 @@ fn a_3_m_tower_gets_one_to_four_viewpoints_and_rejected_or_scanned_ones_none() {
     let none = scan_points(&[rejected, scanned], &grid, &reach, &params).unwrap();
     assert!(none.viewpoints.is_empty() && none.uncovered.is_empty());
 }
+
+#[test]
+fn a_part_is_seen_from_in_front_of_it_within_the_planners_range_and_angle() {
+    // A viewpoint 4 m south of its part's middle at the origin, facing north (+y).
+    let v = crate::plan::Viewpoint {
+        scaffold_id: 1,
+        face: Face::Right,
+        part: 0,
+        parts: 1,
+        position_in_map: p((0.0, -4.0)),
+        yaw_rad: std::f64::consts::FRAC_PI_2,
+        distance_m: 4.0,
+        scan_distance_m: 4.0,
+    };
+    let max = 45f64.to_radians();
+    for (x, y) in [(0.0, -4.0), (2.0, -5.0), (-3.5, -4.0), (0.0, -5.9)] {
+        assert!(v.seen_from(p((x, y)), max), "({x}, {y})");
+    }
+    for (x, y, why) in [
+        (0.0, -3.0, "too near: the top is out of view"),
+        (0.0, -6.5, "farther than the planner stands"),
+        (4.5, -4.0, "more than 45 deg off the normal"),
+        (0.0, 4.0, "behind the face"),
+    ] {
+        assert!(!v.seen_from(p((x, y)), max), "{why}");
+    }
+}

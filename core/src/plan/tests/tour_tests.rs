@@ -5,6 +5,7 @@ use proptest::prelude::*;
 use super::*;
 use crate::plan::{
     CostField, DistanceMatrix, PathCostParams, distance_matrix, nearest_first, plan_tour,
+    plan_tour_from,
 };
 
 /// Euclidean matrix: the robot at `start`, then the points.
@@ -100,5 +101,32 @@ proptest! {
         let mut seen = tour.order.clone();
         seen.sort_unstable();
         prop_assert_eq!(seen, (0..points.len()).collect::<Vec<_>>(), "every point once");
+    }
+
+    #[test]
+    fn a_tour_from_a_given_first_point_starts_there_and_orders_the_rest_well(
+        start in (-20.0f64..20.0, -20.0f64..20.0),
+        points in prop::collection::vec((-20.0f64..20.0, -20.0f64..20.0), 1..14),
+        pick in 0usize..100,
+    ) {
+        let m = euclidean(start, &points);
+        let first = pick % points.len();
+        let kept = plan_tour_from(&m, first);
+        prop_assert_eq!(kept.order.first(), Some(&first));
+        let mut seen = kept.order.clone();
+        seen.sort_unstable();
+        prop_assert_eq!(seen, (0..points.len()).collect::<Vec<_>>(), "every point once");
+        prop_assert!((kept.length_m - m.tour_length_m(&kept.order)).abs() < 1e-9);
+        // Never longer than going to `first`, then nearest-first from there.
+        let mut greedy = vec![first];
+        let mut left: Vec<usize> = (0..points.len()).filter(|&p| p != first).collect();
+        while !left.is_empty() {
+            let at = *greedy.last().unwrap() + 1;
+            let k = (0..left.len())
+                .min_by(|&a, &b| m.get(at, left[a] + 1).total_cmp(&m.get(at, left[b] + 1)))
+                .unwrap();
+            greedy.push(left.remove(k));
+        }
+        prop_assert!(kept.length_m <= m.tour_length_m(&greedy) + 1e-9);
     }
 }
