@@ -162,6 +162,7 @@ fn run_records_the_mission_topics_and_a_journal_with_the_documented_keys() {
         "path_m",
         "duration_s",
         "baseline_path_m",
+        "nearest_first_tour_m",
         "tour_path_m",
         "done",
     ] {

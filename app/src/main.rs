@@ -167,6 +167,10 @@ enum Command {
         /// The OS1-128's mode: 512x10, 1024x10 (default) or 2048x10.
         #[arg(long, default_value = "1024x10", value_parser = parse_lidar_mode)]
         lidar_mode: usize,
+        /// Skip the baseline: the same mission again with seed 0's nearest-first order, which
+        /// `baseline_path_m` reports (it doubles the run's time).
+        #[arg(long)]
+        no_baseline: bool,
         /// Print the summary as JSON (keys in the README).
         #[arg(long)]
         json: bool,
@@ -382,6 +386,7 @@ fn main() -> ExitCode {
             cloud_hz,
             raw_clouds,
             lidar_mode,
+            no_baseline,
             json,
         }) => {
             let args = run_cmd::RunArgs {
@@ -395,6 +400,7 @@ fn main() -> ExitCode {
                 cloud_hz,
                 raw_clouds,
                 lidar_columns: lidar_mode,
+                baseline: !no_baseline,
             };
             run_cmd::run(&args).and_then(|summary| run_cmd::print_summary(&summary, json))
         }

@@ -20,7 +20,7 @@ use serde_json::json;
 use sitescan_core::closed_loop::{ClosedLoop, ClosedLoopConfig};
 use sitescan_core::io::{McapWriter, Message};
 use sitescan_core::metrics::{CoverageCounter, CoverageParams, ScaffoldCoverage};
-use sitescan_core::mission::{Event, JournalWriter, MissionConfig};
+use sitescan_core::mission::{Event, JournalWriter, MissionConfig, TourOrder};
 use sitescan_core::plan::{
     CostField, TraversabilityGrid, distance_matrix, nearest_first, plan_tour,
 };
@@ -52,6 +52,19 @@ pub struct RunArgs<'a> {
     pub raw_clouds: bool,
     /// Columns per sweep of the OS1-128 (Ouster's modes 512x10, 1024x10, 2048x10).
     pub lidar_columns: usize,
+    /// Also run the baseline mission (seed 0's nearest-first order) for `baseline_path_m`.
+    pub baseline: bool,
+}
+
+/// The baseline mission: the same site, robot, detector, viewpoints and paths, visited in
+/// seed 0's nearest-first order.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct BaselineRun {
+    pub path_m: f64,
+    pub duration_s: f64,
+    pub done: bool,
+    pub collisions: u64,
+    pub viewpoints_scanned: usize,
 }
 
 /// One ground-truth scaffold in the region and what the mission did about it.
@@ -85,7 +98,11 @@ pub struct RunSummary {
     /// obstacle-aware path lengths on the final map.
     pub tour_path_m: f64,
     /// Seed 0's nearest-first order over the same viewpoints, same paths, same map.
-    pub baseline_path_m: f64,
+    pub nearest_first_tour_m: f64,
+    /// What the baseline mission walked (`baseline.path_m`): the same mission closed-loop on
+    /// the same site with seed 0's nearest-first order. None with `--no-baseline`.
+    pub baseline_path_m: Option<f64>,
+    pub baseline: Option<BaselineRun>,
     /// The tour planner (nearest neighbour, 2-opt, or-opt) over the same, knowing them all.
     pub optimized_path_m: f64,
     pub viewpoints_scanned: usize,
@@ -115,6 +132,12 @@ pub fn run(args: &RunArgs<'_>) -> anyhow::Result<RunSummary> {
     config.mission.visit_unapproved = !args.wait_for_approval;
     config.sim.os1.columns = args.lidar_columns;
     let mission_config = config.mission.clone();
+    let baseline_config = args.baseline.then(|| {
+        let mut c = config.clone();
+        c.mission.tour_order = TourOrder::NearestFirst;
+        c.mission.survey_first = false;
+        c
+    });
     let detector = make_detector(args.detector)?;
     let mut lp = ClosedLoop::new(&site, config, detector).context("starting the mission")?;
 
@@ -159,6 +182,7 @@ pub fn run(args: &RunArgs<'_>) -> anyhow::Result<RunSummary> {
 
     let in_roi = |id: u32| truth_in_roi(&site.truth, &mission_config, id);
     let mut coverage = CoverageCounter::new(&site.truth, CoverageParams::default(), in_roi);
+    coverage.only_where_built(site.world.primitives());
     let started = Instant::now();
     let start = site.start_pose();
     let start_in_map = Point2::new(start.translation.x, start.translation.y);
@@ -218,19 +242,26 @@ pub fn run(args: &RunArgs<'_>) -> anyhow::Result<RunSummary> {
         .iter()
         .filter(|s| s.status == Status::Scanned && !matched.contains(&s.id))
         .count();
-    let (tour_path_m, baseline_path_m, optimized_path_m) =
+    let (tour_path_m, nearest_first_tour_m, optimized_path_m) =
         tour_lengths(&lp, &mission_config, start_in_map)?;
+    let path_m = lp.simulation().walked_m();
+    let baseline = match baseline_config {
+        Some(c) => Some(run_baseline(&site, c, args)?),
+        None => None,
+    };
     Ok(RunSummary {
         site: args.seed.map_or_else(|| "demo".into(), |s| s.to_string()),
         scaffolds_total: truth.len(),
         scaffolds_scanned: truth.iter().filter(|t| t.scanned).count(),
         coverage: coverage.mean(),
         collisions: lp.collisions(),
-        path_m: lp.simulation().walked_m(),
+        path_m,
         duration_s: lp.elapsed_s(),
         done: lp.is_done(),
         tour_path_m,
-        baseline_path_m,
+        nearest_first_tour_m,
+        baseline_path_m: baseline.as_ref().map(|b| b.path_m),
+        baseline,
         optimized_path_m,
         viewpoints_scanned: mission.scanned_viewpoints().len(),
         false_scaffolds_scanned,
@@ -238,6 +269,38 @@ pub fn run(args: &RunArgs<'_>) -> anyhow::Result<RunSummary> {
         journal_lines: journal.as_ref().map_or(0, JournalWriter::lines),
         wall_s,
         truth,
+    })
+}
+
+/// The baseline mission (see [`BaselineRun`]), headless, nothing written.
+fn run_baseline(
+    site: &Site,
+    config: ClosedLoopConfig,
+    args: &RunArgs<'_>,
+) -> anyhow::Result<BaselineRun> {
+    let detector = make_detector(args.detector)?;
+    let mut lp = ClosedLoop::new(site, config, detector).context("starting the baseline")?;
+    let started = Instant::now();
+    let mut next_progress_s = 60.0;
+    while !lp.is_done() && lp.elapsed_s() < args.max_duration_s {
+        lp.step(&Parallel);
+        if lp.elapsed_s() >= next_progress_s {
+            next_progress_s += 60.0;
+            eprintln!(
+                "sitescan run: baseline (nearest-first): {:.0} s simulated ({:.0} s wall), {} viewpoints scanned, {:.0} m walked",
+                lp.elapsed_s(),
+                started.elapsed().as_secs_f64(),
+                lp.mission().scanned_viewpoints().len(),
+                lp.simulation().walked_m()
+            );
+        }
+    }
+    Ok(BaselineRun {
+        path_m: lp.simulation().walked_m(),
+        duration_s: lp.elapsed_s(),
+        done: lp.is_done(),
+        collisions: lp.collisions(),
+        viewpoints_scanned: lp.mission().scanned_viewpoints().len(),
     })
 }
 
@@ -302,6 +365,9 @@ fn score_truth(
         .collect()
 }
 
+/// How far a scanned viewpoint may move to a cell the final map lets the robot stand on.
+const SNAP_RADIUS_M: f64 = 1.0;
+
 /// The scanned viewpoints as walked, in nearest-first order and in the planner's order, from
 /// the start, as path lengths on a grid of the final map (see [`RunSummary`]).
 fn tour_lengths(
@@ -320,6 +386,12 @@ fn tour_lengths(
     }
     let grid = TraversabilityGrid::build(mission.map(), start_in_map, &config.traversability)
         .context("the grid of the final map")?;
+    // The robot stood at each of these, but the final map may have closed a cell of them (a
+    // crown seen later roofs it, an obstacle's inflation grew): the nearest open cell within a
+    // body length stands in for it.
+    let snap = |p: Point2<f64>| grid.nearest_traversable(p, SNAP_RADIUS_M).unwrap_or(p);
+    let points: Vec<Point2<f64>> = points.into_iter().map(snap).collect();
+    let start_in_map = snap(start_in_map);
     let field = CostField::new(&grid, &config.path_cost);
     let matrix = distance_matrix(&field, start_in_map, &points)
         .context("path lengths between the scanned viewpoints")?;
@@ -440,8 +512,22 @@ pub fn print_summary(summary: &RunSummary, json: bool) -> anyhow::Result<()> {
         "tour over the {} scanned viewpoints: {:.1} m as walked, {:.1} m nearest-first (seed 0), {:.1} m planned knowing all",
         summary.viewpoints_scanned,
         summary.tour_path_m,
-        summary.baseline_path_m,
-        summary.optimized_path_m
+        summary.nearest_first_tour_m,
+        summary.optimized_path_m,
     );
+    if let Some(b) = &summary.baseline {
+        println!(
+            "baseline, the same mission in seed 0's nearest-first order: {:.1} m walked in {:.0} s simulated, {} viewpoints scanned, {} collisions{}",
+            b.path_m,
+            b.duration_s,
+            b.viewpoints_scanned,
+            b.collisions,
+            if b.done {
+                ""
+            } else {
+                ", NOT done (out of time)"
+            }
+        );
+    }
     Ok(())
 }

@@ -9,6 +9,12 @@
 //! returns fell in it over the whole mission; a run's coverage is its covered patches over its
 //! patches, a scaffold's is the patch-weighted mean over its runs. See docs/metrics.md. Only
 //! evaluation reads this; the mission never does.
+//!
+//! A face's rectangle is not all scaffold: between a bay's standards, rails and brace there is
+//! air, and a partly dismantled run has bays lower than its top. With the simulator's parts at
+//! hand ([`CoverageCounter::only_where_built`]) a patch is part of the surface only where the
+//! run's material lands in it by the same nearest-face rule as the returns; the air a beam goes
+//! through cannot be seen and is not asked for.
 
 use std::collections::HashMap;
 
@@ -27,6 +33,12 @@ pub struct CoverageParams {
     /// How far out from a face a building wall makes it unscannable. 0.4 m: scaffolds stand
     /// 0.15-0.3 m off the wall they are tied to.
     pub wall_probe_m: f64,
+    /// Spacing of the material samples of [`CoverageCounter::only_where_built`]. 0.05 m: a
+    /// tube's length in steps of its own diameter.
+    pub material_step_m: f64,
+    /// Material samples that make a patch part of the surface. 4: 0.2 m of tube (a rail
+    /// crossing the patch, not the stub of a clamp poking into it).
+    pub min_material_samples: u32,
 }
 
 impl Default for CoverageParams {
@@ -35,17 +47,21 @@ impl Default for CoverageParams {
             patch_m: 0.5,
             min_returns: 10,
             wall_probe_m: 0.4,
+            material_step_m: 0.05,
+            min_material_samples: 4,
         }
     }
 }
 
 /// One vertical face of a run: which side, how many patches along and up, and the count per
-/// patch (row-major, `along` fastest); `None` when a wall stands behind it.
+/// patch (row-major, `along` fastest); `None` when a wall stands behind it. `built`: which
+/// patches hold material (all, until [`CoverageCounter::only_where_built`] says).
 #[derive(Debug, Clone, PartialEq)]
 struct Face {
     along: usize,
     up: usize,
     counts: Option<Vec<u32>>,
+    built: Option<Vec<bool>>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -113,6 +129,7 @@ impl CoverageCounter {
                         along: along[k],
                         up,
                         counts: (!walled).then(|| vec![0; along[k] * up]),
+                        built: None,
                     }
                 });
                 for p in &run.parts {
@@ -137,29 +154,63 @@ impl CoverageCounter {
     /// point). Points of anything but the included scaffolds are ignored; extra ids or points
     /// beyond the shorter of the two slices are ignored too.
     pub fn add(&mut self, positions_m: &[[f32; 3]], object_ids: &[u32]) {
-        let patch_m = self.params.patch_m.max(1e-3);
         for (p, id) in positions_m.iter().zip(object_ids) {
-            let Some(&r) = self.run_of_object.get(id) else {
+            let p = [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])];
+            let Some((r, k, i)) = self.patch_of(*id, p) else {
                 continue;
             };
-            let run = &mut self.runs[r];
-            let f = &run.footprint;
-            let (u, v) = f.local(f64::from(p[0]), f64::from(p[1]));
-            let (hl, hd) = (0.5 * f.length_m.abs(), 0.5 * f.depth_m.abs());
-            let gaps = [hd - v, v + hd, hl - u, u + hl];
-            let k = (0..4)
-                .min_by(|&a, &b| gaps[a].total_cmp(&gaps[b]))
-                .unwrap_or(0);
-            let face = &mut run.faces[k];
-            let Some(counts) = face.counts.as_mut() else {
-                continue;
-            };
-            let s = if k < 2 { u + hl } else { v + hd };
-            let h = f64::from(p[2]) - run.base_m;
-            let i = ((s / patch_m).floor().max(0.0) as usize).min(face.along - 1);
-            let j = ((h / patch_m).floor().max(0.0) as usize).min(face.up - 1);
-            counts[j * face.along + i] = counts[j * face.along + i].saturating_add(1);
+            if let Some(counts) = self.runs[r].faces[k].counts.as_mut() {
+                counts[i] = counts[i].saturating_add(1);
+            }
         }
+    }
+
+    /// Keeps as surface only the patches where the runs' own parts are (see the module doc):
+    /// every part of an included run is sampled every `material_step_m`, each sample goes to
+    /// its patch as a return would, and a patch with fewer than `min_material_samples` is air.
+    pub fn only_where_built(&mut self, primitives: &[crate::sim::Primitive]) {
+        let mut samples: Vec<Vec<Vec<u32>>> = self
+            .runs
+            .iter()
+            .map(|run| run.faces.iter().map(|f| vec![0; f.along * f.up]).collect())
+            .collect();
+        for prim in primitives {
+            if !self.run_of_object.contains_key(&prim.object_id) {
+                continue;
+            }
+            for q in prim.shape.samples(self.params.material_step_m) {
+                if let Some((r, k, i)) = self.patch_of(prim.object_id, [q.x, q.y, q.z]) {
+                    samples[r][k][i] = samples[r][k][i].saturating_add(1);
+                }
+            }
+        }
+        let min = self.params.min_material_samples;
+        for (run, per_face) in self.runs.iter_mut().zip(samples) {
+            for (face, n) in run.faces.iter_mut().zip(per_face) {
+                face.built = Some(n.iter().map(|&c| c >= min).collect());
+            }
+        }
+    }
+
+    /// The run, face and patch a point of object `id` counts for, if `id` is a part of an
+    /// included run.
+    fn patch_of(&self, id: u32, p: [f64; 3]) -> Option<(usize, usize, usize)> {
+        let patch_m = self.params.patch_m.max(1e-3);
+        let r = *self.run_of_object.get(&id)?;
+        let run = &self.runs[r];
+        let f = &run.footprint;
+        let (u, v) = f.local(p[0], p[1]);
+        let (hl, hd) = (0.5 * f.length_m.abs(), 0.5 * f.depth_m.abs());
+        let gaps = [hd - v, v + hd, hl - u, u + hl];
+        let k = (0..4)
+            .min_by(|&a, &b| gaps[a].total_cmp(&gaps[b]))
+            .unwrap_or(0);
+        let face = &run.faces[k];
+        let s = if k < 2 { u + hl } else { v + hd };
+        let h = p[2] - run.base_m;
+        let i = ((s / patch_m).floor().max(0.0) as usize).min(face.along - 1);
+        let j = ((h / patch_m).floor().max(0.0) as usize).min(face.up - 1);
+        Some((r, k, j * face.along + i))
     }
 
     /// Every included scaffold's coverage, in ground-truth order.
@@ -167,12 +218,17 @@ impl CoverageCounter {
         let mut out: Vec<ScaffoldCoverage> = Vec::new();
         for run in &self.runs {
             let (mut patches, mut covered) = (0, 0);
-            for counts in run.faces.iter().filter_map(|f| f.counts.as_ref()) {
-                patches += counts.len();
-                covered += counts
-                    .iter()
-                    .filter(|&&n| n >= self.params.min_returns)
-                    .count();
+            for face in &run.faces {
+                let Some(counts) = face.counts.as_ref() else {
+                    continue;
+                };
+                for (i, &n) in counts.iter().enumerate() {
+                    if face.built.as_ref().is_some_and(|b| !b[i]) {
+                        continue;
+                    }
+                    patches += 1;
+                    covered += usize::from(n >= self.params.min_returns);
+                }
             }
             match out.iter_mut().find(|c| c.scaffold_id == run.scaffold_id) {
                 Some(c) => {
@@ -332,6 +388,34 @@ mod tests {
         let r = c.report();
         assert_eq!(r[0].patches, 48);
         assert_eq!(r[0].covered, 32);
+    }
+
+    #[test]
+    fn with_the_parts_known_only_patches_holding_material_are_surface() {
+        use crate::sim::{Material, Primitive, Shape};
+        use nalgebra::Point3;
+        // A standard at the front-left corner (part 7) and a rail along the front at 1 m
+        // (part 8); a tube of someone else's (id 99) across the back is not this run's.
+        let tube = |a: [f64; 3], b: [f64; 3], id| Primitive {
+            shape: Shape::tube(Point3::from(a), Point3::from(b), 0.024),
+            material: Material::Steel,
+            object_id: id,
+        };
+        let parts = [
+            tube([-2.0, -0.5, 0.0], [-2.0, -0.5, 2.0], 7),
+            tube([-2.0, -0.5, 1.0], [2.0, -0.5, 1.0], 8),
+            tube([-2.0, 0.5, 1.7], [2.0, 0.5, 1.7], 99),
+        ];
+        let mut c = CoverageCounter::new(&truth(false), CoverageParams::default(), |_| true);
+        c.only_where_built(&parts);
+        let (pts, ids) = front_face(10, 7);
+        c.add(&pts, &ids);
+        let r = c.report();
+        // The rail's row (8 patches) and the standard's column (4, one shared): 11 patches,
+        // all seen; the air of the front and the three bare faces are not asked for.
+        assert_eq!(r[0].patches, 11);
+        assert_eq!(r[0].covered, 11);
+        assert_eq!(c.mean(), 1.0);
     }
 
     #[test]

@@ -116,6 +116,47 @@ impl Shape {
         }
     }
 
+    /// Points through the shape, about `step_m` apart along each axis it extends over: along a
+    /// cylinder's axis, over a box's three axes (one layer across a thin board), a sphere's
+    /// centre. What it is made of, for metrics that need to know where material is.
+    pub fn samples(&self, step_m: f64) -> Vec<Point3<f64>> {
+        let step_m = step_m.max(1e-3);
+        // Offsets from -half to +half, `step_m` apart, centred; one (0) when shorter than a step.
+        let offsets = |half: f64| -> Vec<f64> {
+            let n = ((2.0 * half / step_m).floor() as usize).min(100_000);
+            let first = -0.5 * n as f64 * step_m;
+            (0..=n).map(|k| first + k as f64 * step_m).collect()
+        };
+        match self {
+            Shape::Cylinder {
+                base,
+                axis,
+                length_m,
+                ..
+            } => offsets(0.5 * length_m)
+                .into_iter()
+                .map(|t| base + axis * (0.5 * length_m + t))
+                .collect(),
+            Shape::Cuboid {
+                center,
+                rotation,
+                half_m,
+            } => {
+                let (us, vs, ws) = (offsets(half_m.x), offsets(half_m.y), offsets(half_m.z));
+                let mut out = Vec::with_capacity(us.len() * vs.len() * ws.len());
+                for &u in &us {
+                    for &v in &vs {
+                        for &w in &ws {
+                            out.push(center + rotation * Vector3::new(u, v, w));
+                        }
+                    }
+                }
+                out
+            }
+            Shape::Sphere { center, .. } => vec![*center],
+        }
+    }
+
     pub fn aabb(&self) -> Aabb {
         match self {
             Shape::Cylinder {
