@@ -100,7 +100,8 @@ impl Mission {
     }
 
     /// Viewpoints of the scaffolds to visit (seed 0, Eq. 1 per viewpoint), the ones not scanned
-    /// yet ordered by [`plan_tour`] over the obstacle-aware distance matrix. `heading_to`: the
+    /// yet ordered over the obstacle-aware distance matrix: by [`near_first_tour`] (or seed 0's
+    /// [`nearest_first`] with [`TourOrder::NearestFirst`]). `heading_to`: the
     /// viewpoint the robot is on its way to, kept first unless the fresh tour is shorter by more
     /// than [`KEEP_TARGET_SLACK_M`].
     pub(super) fn tour_plan(
