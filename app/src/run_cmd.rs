@@ -502,11 +502,7 @@ pub fn print_summary(summary: &RunSummary, json: bool) -> anyhow::Result<()> {
         summary.path_m,
         summary.duration_s,
         summary.wall_s,
-        if summary.done {
-            ""
-        } else {
-            ", NOT done (out of time)"
-        }
+        out_of_time(summary.done)
     );
     println!(
         "tour over the {} scanned viewpoints: {:.1} m as walked, {:.1} m nearest-first (seed 0), {:.1} m planned knowing all",
@@ -522,12 +518,13 @@ pub fn print_summary(summary: &RunSummary, json: bool) -> anyhow::Result<()> {
             b.duration_s,
             b.viewpoints_scanned,
             b.collisions,
-            if b.done {
-                ""
-            } else {
-                ", NOT done (out of time)"
-            }
+            out_of_time(b.done)
         );
     }
     Ok(())
+}
+
+/// What the summary lines add for a mission that ran out of time.
+fn out_of_time(done: bool) -> &'static str {
+    if done { "" } else { ", NOT done (out of time)" }
 }

@@ -37,7 +37,7 @@ pub struct CoverageParams {
     /// tube's length in steps of its own diameter.
     pub material_step_m: f64,
     /// Material samples that make a patch part of the surface. 4: 0.2 m of tube (a rail
-    /// crossing the patch, not the stub of a clamp poking into it).
+    /// crossing the patch, not the end of a clamp poking into it).
     pub min_material_samples: u32,
 }
 
