@@ -4,12 +4,13 @@
 //!
 //! Owns the autonomy's transitions (and the teleop dead-man, checked on each tick). Choosing
 //! the next target, in order: the operator's goal; the initial scanning motion when nothing is
-//! known yet; with `survey_first`, the nearest frontier until, once, none is left
-//! (the region is mapped before the tour is planned over it); the first viewpoint of the tour ([`crate::plan::plan_tour`] over the viewpoints of
-//! [`crate::plan::scan_points`] not scanned yet); the nearest frontier; else `Done` (or `Idle`
-//! while detected scaffolds wait for approval). A route is planned again when the map shows it
-//! blocked ([`crate::plan::first_blocked`]), when scaffolds appear or change status, and on
-//! `Replan`.
+//! known yet; with `survey_first`, the nearest frontier until, once, none is left (the region
+//! is mapped before the tour is planned over it); the first viewpoint of the tour (over the
+//! viewpoints of [`crate::plan::scan_points`] not scanned yet, a near first leg, the current
+//! target kept unless a tour is clearly shorter: `planning`); the nearest frontier; else
+//! `Done` (or `Idle` while detected scaffolds wait for approval). A route is planned again
+//! when the map shows it blocked ([`crate::plan::first_blocked`]), when scaffolds appear or
+//! change status, and on `Replan`.
 
 use nalgebra::Point2;
 
