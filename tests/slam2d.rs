@@ -41,8 +41,23 @@ fn number(report: &serde_json::Value, key: &str) -> f64 {
 }
 
 fn check_carmen_log(name: &str, scans: u64) {
-    let report = slam2d_json(&common::shared_data(&format!("carmen/{name}")), &[]);
+    check_carmen_log_with(name, scans, &[]);
+}
+
+fn check_carmen_log_with(name: &str, scans: u64, extra: &[&str]) {
+    let report = slam2d_json(&common::shared_data(&format!("carmen/{name}")), extra);
     assert_eq!(report["scans"].as_u64(), Some(scans), "{name}");
+    if extra.contains(&"--hector") {
+        assert_eq!(report["method"], "hector");
+        assert_eq!(report["loop_closures"].as_u64(), Some(0));
+    } else {
+        assert_eq!(report["method"], "graph");
+        // Every one of these logs revisits places.
+        assert!(
+            report["loop_closures"].as_u64().is_some_and(|n| n > 0),
+            "{report}"
+        );
+    }
     assert_eq!(
         report["used_odometry"], false,
         "the FLASER odometry is the answer: {name}"
@@ -62,13 +77,13 @@ fn check_carmen_log(name: &str, scans: u64) {
 }
 
 #[test]
-#[ignore = "bar not met yet: the matcher loses track after a turn in place (ATE ~15 m); run with --ignored"]
+#[ignore = "bar not met yet: the front end slides along corridors and the loops cannot undo it (ATE ~8 m); run with --ignored"]
 fn intel_lab_stays_within_the_bar_against_the_corrected_poses() {
     check_carmen_log("intel-corrected.log.gz", 910);
 }
 
 #[test]
-#[ignore = "bar not met yet: the matcher loses track after a sharp turn (ATE ~16 m); run with --ignored"]
+#[ignore = "bar not met yet: a wrong turn early on splits the map (ATE ~15 m); run with --ignored"]
 fn csail_stays_within_the_bar_against_the_corrected_poses() {
     check_carmen_log("csail-corrected.log.gz", 406);
 }
@@ -81,6 +96,11 @@ fn freiburg_101_stays_within_the_bar_against_the_corrected_poses() {
 #[test]
 fn seattle_stays_within_the_bar_against_the_corrected_poses() {
     check_carmen_log("seattle-corrected.log.gz", 241);
+}
+
+#[test]
+fn hector_alone_stays_within_the_bar_on_freiburg_101() {
+    check_carmen_log_with("freiburg-101-corrected.log.gz", 292, &["--hector"]);
 }
 
 #[test]

@@ -193,6 +193,10 @@ enum Command {
         /// Write the poses (/slam_out_pose) and the map (/map) as a ROS 2 MCAP.
         #[arg(long, value_name = "OUT.mcap")]
         out: Option<PathBuf>,
+        /// Hector SLAM alone (seed 1's method: one map, no loop closure) instead of the default
+        /// submaps + pose graph with loop closures.
+        #[arg(long)]
+        hector: bool,
     },
     /// Seed 1 in the simulator: the UGV explores a generated indoor building on its own (RRT
     /// frontiers, 2D laser mapping), then the drone's path of greatest clearance is planned on
@@ -409,7 +413,8 @@ fn main() -> ExitCode {
             json,
             map,
             out,
-        }) => slam2d_cmd::run(&file, map.as_deref(), out.as_deref())
+            hector,
+        }) => slam2d_cmd::run(&file, map.as_deref(), out.as_deref(), hector)
             .and_then(|report| slam2d_cmd::print_report(&report, json)),
         Some(Command::Explore {
             sites,

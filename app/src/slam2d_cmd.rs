@@ -1,5 +1,5 @@
-//! `sitescan slam2d FILE`: Hector-style 2D SLAM on a laser log, with its errors against the
-//! log's reference poses where it has them.
+//! `sitescan slam2d FILE`: 2D SLAM on a laser log (loop-closing by default, `--hector` for
+//! Hector alone), with its errors against the log's reference poses where it has them.
 //!
 //! Owns reading the input (LaserScan topics of MCAP or ROS 1 `.bag` recordings, with their
 //! odometry as the prior when they have one; CARMEN `FLASER` logs, plain or gzip'd, whose poses
@@ -16,7 +16,9 @@ use nalgebra::Point2;
 use sitescan_core::io::{CarmenLog, McapWriter, Message, Recording, Role};
 use sitescan_core::metrics::hausdorff::{Hausdorff, hausdorff, occupied_points, transformed};
 use sitescan_core::metrics::trajectory::{DEFAULT_RPE_SEGMENTS_M, ate, rpe};
-use sitescan_core::slam2d::{HectorSlam, MultiResolutionMap, SlamParams, scan_points};
+use sitescan_core::slam2d::{
+    GraphSlam, HectorSlam, MultiResolutionMap, SlamParams, StampedPose2, scan_points,
+};
 use sitescan_core::types::{
     LaserScan, OccupancyGrid, Pose2, PoseStamped, pose2_from_pose3, pose3_from_pose2,
 };
@@ -40,6 +42,10 @@ struct LaserLog {
 pub struct Slam2dReport {
     pub input: String,
     pub format: &'static str,
+    /// `graph` (submaps, pose graph, loop closures; the default) or `hector` (`--hector`).
+    pub method: &'static str,
+    /// Loop constraints the graph took (0 for `hector`).
+    pub loop_closures: usize,
     pub scans: usize,
     /// SLAM updates per second of wall time (reading the log excluded), one thread.
     pub scans_per_s: f64,
@@ -84,23 +90,58 @@ fn worst_step(estimate: &[Pose2], reference: &[Pose2]) -> Option<WorstStep> {
         .max_by(|a, b| (a.trans_m + a.rot_deg / 10.0).total_cmp(&(b.trans_m + b.rot_deg / 10.0)))
 }
 
+/// What a run of either pipeline leaves: the poses, the map, the loops it closed.
+struct SlamResult {
+    poses: Vec<StampedPose2>,
+    grid: OccupancyGrid,
+    used_odometry: bool,
+    loop_closures: usize,
+}
+
+fn run_slam(log: &LaserLog, params: &SlamParams, hector: bool) -> SlamResult {
+    let scans = log.scans.iter().zip(&log.odometry);
+    if hector {
+        let mut slam = HectorSlam::new(params.clone());
+        slam.set_robot_from_laser(log.robot_from_laser);
+        for (scan, odom) in scans {
+            slam.update(scan, *odom);
+        }
+        SlamResult {
+            poses: slam.poses().to_vec(),
+            grid: slam.occupancy_grid(),
+            used_odometry: slam.used_odometry(),
+            loop_closures: 0,
+        }
+    } else {
+        let mut slam = GraphSlam::new(params.clone());
+        slam.set_robot_from_laser(log.robot_from_laser);
+        for (scan, odom) in scans {
+            slam.update(scan, *odom);
+        }
+        slam.optimize();
+        SlamResult {
+            poses: slam.poses(),
+            grid: slam.occupancy_grid(),
+            used_odometry: slam.used_odometry(),
+            loop_closures: slam.loop_closures(),
+        }
+    }
+}
+
 /// Runs the SLAM on `file` and writes the optional map picture and MCAP.
 pub fn run(
     file: &Path,
     map_png: Option<&Path>,
     out: Option<&Path>,
+    hector: bool,
 ) -> anyhow::Result<Slam2dReport> {
     let log = read_log(file)?;
     let params = SlamParams::default();
-    let mut slam = HectorSlam::new(params.clone());
-    slam.set_robot_from_laser(log.robot_from_laser);
     let started = Instant::now();
-    for (scan, odom) in log.scans.iter().zip(&log.odometry) {
-        slam.update(scan, *odom);
-    }
+    let result = run_slam(&log, &params, hector);
     let elapsed_s = started.elapsed().as_secs_f64();
-    let grid = slam.occupancy_grid();
-    let estimate: Vec<Pose2> = slam.poses().iter().map(|p| p.world_from_robot).collect();
+    let grid = result.grid;
+    let estimate: Vec<Pose2> = result.poses.iter().map(|p| p.world_from_robot).collect();
 
     let ate = log.reference.as_ref().and_then(|r| ate(&estimate, r));
     let rpe = log
@@ -119,11 +160,13 @@ pub fn run(
         write_map_png(&grid, &estimate, path)?;
     }
     if let Some(path) = out {
-        write_mcap(&slam, &grid, path)?;
+        write_mcap(&result.poses, &grid, path)?;
     }
     Ok(Slam2dReport {
         input: file.display().to_string(),
         format: log.format,
+        method: if hector { "hector" } else { "graph" },
+        loop_closures: result.loop_closures,
         scans: log.scans.len(),
         scans_per_s: log.scans.len() as f64 / elapsed_s.max(1e-9),
         map_cells: grid
@@ -137,7 +180,7 @@ pub fn run(
             .filter(|&&v| v == OccupancyGrid::OCCUPIED)
             .count(),
         resolution_m: params.resolution_m,
-        used_odometry: slam.used_odometry(),
+        used_odometry: result.used_odometry,
         reference: log.reference_note,
         ate_rmse_m: ate.map(|a| a.rmse_m),
         ate_max_m: ate.map(|a| a.max_m),
@@ -158,8 +201,13 @@ pub fn print_report(report: &Slam2dReport, json: bool) -> anyhow::Result<()> {
         return Ok(());
     }
     println!(
-        "{} ({}): {} scans, {:.0} scans/s",
-        report.input, report.format, report.scans, report.scans_per_s
+        "{} ({}): {} scans, {:.0} scans/s, {} ({} loop closures)",
+        report.input,
+        report.format,
+        report.scans,
+        report.scans_per_s,
+        report.method,
+        report.loop_closures
     );
     println!(
         "map: {} observed cells, {} occupied, {} m cells; odometry {}",
@@ -324,10 +372,10 @@ fn write_map_png(grid: &OccupancyGrid, path_in_map: &[Pose2], out: &Path) -> any
 }
 
 /// `/slam_out_pose` per scan and the final `/map`, as hector_mapping publishes them.
-fn write_mcap(slam: &HectorSlam, grid: &OccupancyGrid, out: &Path) -> anyhow::Result<()> {
+fn write_mcap(poses: &[StampedPose2], grid: &OccupancyGrid, out: &Path) -> anyhow::Result<()> {
     let mut writer =
         McapWriter::create(out).with_context(|| format!("creating {}", out.display()))?;
-    for p in slam.poses() {
+    for p in poses {
         let msg = Message::Pose(PoseStamped {
             stamp: p.stamp,
             frame_id: "map".into(),

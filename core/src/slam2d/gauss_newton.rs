@@ -92,6 +92,24 @@ fn step(
     step.iter().all(|v| v.is_finite()).then_some(step)
 }
 
+/// The Gauss-Newton Hessian `H` (Eq. 5) at a pose: how sharply the map pins each direction of
+/// `(x, y, yaw)` (small along a corridor). The information of the match, up to a scale.
+pub fn hessian(
+    grid: &LogOddsGrid,
+    points_in_robot: &[Point2<f64>],
+    world_from_robot: &Pose2,
+) -> Matrix3<f64> {
+    let (sin, cos) = world_from_robot.rotation.angle().sin_cos();
+    let mut h = Matrix3::zeros();
+    for p in points_in_robot {
+        let (_, grad) = value_and_gradient(grid, world_from_robot * p);
+        let ds_dpsi = Vector2::new(-sin * p.x - cos * p.y, cos * p.x - sin * p.y);
+        let g = Vector3::new(grad.x, grad.y, grad.dot(&ds_dpsi));
+        h += g * g.transpose();
+    }
+    h
+}
+
 /// The mean map value `M` at the scan's endpoints: 1 where every endpoint lies on an occupied
 /// cell. Compares match candidates.
 pub fn score(grid: &LogOddsGrid, points_in_robot: &[Point2<f64>], world_from_robot: &Pose2) -> f64 {

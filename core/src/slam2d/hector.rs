@@ -7,8 +7,7 @@
 
 use nalgebra::Point2;
 
-use super::correlative::search;
-use super::gauss_newton::{PosePrior, cost, match_scan};
+use super::matching::{best_match, starts};
 use super::multires::MultiResolutionMap;
 use super::params::SlamParams;
 use super::scan_points::endpoints_in_robot;
@@ -78,8 +77,19 @@ impl HectorSlam {
             None => odometry_prior.unwrap_or_else(Pose2::identity),
             Some(previous) => {
                 let previous = previous.world_from_robot;
-                let starts = self.starts(&previous, &points, odometry_prior);
-                self.best_match(&points, &starts)
+                let odometry_step = match (odometry_prior, self.last_odometry) {
+                    (Some(odom), Some(last)) => Some(last.inverse() * odom),
+                    _ => None,
+                };
+                let starts = starts(
+                    &self.map,
+                    &self.params,
+                    &previous,
+                    &points,
+                    &self.last_step,
+                    odometry_step,
+                );
+                best_match(&self.map, &self.params, &points, &starts)
             }
         };
         self.used_odometry |= odometry_prior.is_some();
@@ -95,61 +105,6 @@ impl HectorSlam {
             self.integrate(&points, &pose);
         }
         pose
-    }
-
-    /// Start poses for matching: the odometry prediction alone when odometry is given, else
-    /// the constant-velocity prediction, the last pose and the correlative search's best poses
-    /// on the coarsest level around the last pose.
-    fn starts(
-        &self,
-        previous: &Pose2,
-        points: &[Point2<f64>],
-        odometry: Option<Pose2>,
-    ) -> Vec<Pose2> {
-        if let (Some(odom), Some(last_odom)) = (odometry, self.last_odometry) {
-            return vec![previous * (last_odom.inverse() * odom)];
-        }
-        let mut starts = vec![previous * self.last_step, *previous];
-        if let Some(coarsest) = self.map.levels().last() {
-            starts.extend(search(
-                coarsest,
-                points,
-                previous,
-                self.params.search_window_m,
-                self.params.search_window_rad,
-                self.params.search_candidates,
-            ));
-        }
-        starts
-    }
-
-    /// Matches from every start, coarse to fine, and keeps the best-scoring result.
-    /// The first start is the prediction and the centre of the motion prior.
-    fn best_match(&self, points: &[Point2<f64>], starts: &[Pose2]) -> Pose2 {
-        let levels = self.map.levels();
-        let finest = self.map.finest();
-        let prediction = starts.first().copied().unwrap_or_default();
-        let prior = PosePrior {
-            world_from_robot: prediction,
-            weight: self.params.prior_weight_per_point * points.len() as f64,
-        };
-        let mut best = (f64::INFINITY, prediction);
-        for start in starts {
-            let mut pose = *start;
-            for (i, level) in levels.iter().enumerate().rev() {
-                let iterations = if i == 0 {
-                    self.params.iterations_fine
-                } else {
-                    self.params.iterations_coarse
-                };
-                pose = match_scan(level, points, pose, iterations, Some(&prior));
-            }
-            let c = cost(finest, points, &pose, Some(&prior));
-            if c < best.0 {
-                best = (c, pose);
-            }
-        }
-        best.1
     }
 
     fn needs_map_update(&self, pose: &Pose2) -> bool {

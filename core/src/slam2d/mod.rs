@@ -2,11 +2,13 @@
 //! et al. 2011) on a multi-resolution log-odds occupancy map.
 //!
 //! Owns the map levels ([`grid`], [`multires`]), the bilinear map value and gradient
-//! ([`bilinear`]), Gauss-Newton matching ([`gauss_newton`]), the correlative search for its start
-//! without odometry ([`correlative`]), the map update by ray casting
-//! ([`ray_update`]), the scan endpoints ([`scan_points`]) and the pipeline that wires them
-//! ([`HectorSlam`]). It has no loop closure and reads no ground truth; trajectory and map
-//! errors are in [`crate::metrics`]. Reading logs is [`crate::io`]'s.
+//! ([`bilinear`]), Gauss-Newton matching ([`gauss_newton`]), the start search without odometry
+//! and the choice among starts ([`matching`], [`branch_and_bound`]), the map update by ray
+//! casting ([`ray_update`]), the scan endpoints ([`scan_points`]) and two pipelines: Hector's
+//! own ([`HectorSlam`]: one map, no loop closure) and one that closes loops ([`GraphSlam`]:
+//! the same matching on local submaps, a [`pose_graph`] over every scan, loop constraints found
+//! by branch and bound). Neither reads ground truth; trajectory and map errors are in
+//! [`crate::metrics`]. Reading logs is [`crate::io`]'s.
 //!
 //! ```
 //! use sitescan_core::slam2d::{HectorSlam, SlamParams};
@@ -30,17 +32,21 @@
 //! ```
 
 pub mod bilinear;
-pub mod correlative;
+pub mod branch_and_bound;
 pub mod gauss_newton;
+pub mod graph_slam;
 pub mod grid;
 mod hector;
+pub mod matching;
 pub mod multires;
 mod params;
+pub mod pose_graph;
 pub mod ray_update;
 pub mod scan_points;
 #[cfg(test)]
 mod tests;
 
+pub use graph_slam::GraphSlam;
 pub use grid::LogOddsGrid;
 pub use hector::{HectorSlam, StampedPose2};
 pub use multires::MultiResolutionMap;

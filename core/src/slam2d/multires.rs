@@ -37,6 +37,14 @@ impl MultiResolutionMap {
         &self.levels[0]
     }
 
+    /// Grows every level (keeping its content) to hold the world box, so that integrating scans
+    /// inside it never copies the grids.
+    pub fn ensure_covers(&mut self, min_in_world: Point2<f64>, max_in_world: Point2<f64>) {
+        for level in &mut self.levels {
+            level.ensure_covers(min_in_world, max_in_world);
+        }
+    }
+
     /// How many scans went into the map.
     pub fn updates(&self) -> u32 {
         self.updates

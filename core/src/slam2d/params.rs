@@ -31,18 +31,37 @@ pub struct SlamParams {
     pub log_odds_hit: f32,
     /// Log-odds added to a cell a beam passes: logit(0.4) (hector's free probability).
     pub log_odds_free: f32,
-    /// Without odometry: half-width in x and y of the correlative search for the start around the
-    /// last pose. 2 m: sub-sampled logs (one scan per metre) move up to 1.8 m between scans.
+    /// Without odometry: half-width in x and y of the search for the start around the last pose.
+    /// 2 m: sub-sampled logs (one scan per metre) move up to 1.8 m between scans.
     pub search_window_m: f64,
-    /// ... and its half-width in yaw. 1.2 rad: those logs turn up to ~1.4 rad, 95 % under 0.85.
+    /// ... and its half-width in yaw. pi, every heading: without odometry a turn has no bound
+    /// (the Radish logs turn up to 81 degrees in place between two scans).
     pub search_window_rad: f64,
     /// Weight of the motion prior (the odometry or constant-velocity prediction) per endpoint,
     /// per m^2 and rad^2: 1 m off the prediction costs as much as 2 % of the endpoints missing
     /// the map, so it only decides what the map leaves open (along a featureless corridor).
     pub prior_weight_per_point: f64,
-    /// How many of the search's best poses are refined by Gauss-Newton (the best final score
-    /// wins): corridors and repeated rooms give several near-equal peaks on the coarse level.
-    pub search_candidates: usize,
+    /// Loop closing ([`super::GraphSlam`] only): scans per submap half. A submap takes
+    /// `2 * submap_scans` map updates; a new one starts halfway, so the matcher always sees one
+    /// with at least `submap_scans` scans. 12: about 12 m of a sub-sampled log, short enough to
+    /// stay rigid, long enough to be recognised from elsewhere.
+    pub submap_scans: usize,
+    /// A loop is looked for only among scans at least this many scans back: the nearer ones
+    /// are tied to the scan by the chain of matches already (48: four submap halves).
+    pub loop_min_scans_back: usize,
+    /// A loop is looked for among the old scans whose estimated position lies within this of the
+    /// scan's.
+    pub loop_search_distance_m: f64,
+    /// Half-widths of the loop search window around the estimate: the drift it can repair.
+    pub loop_window_m: f64,
+    pub loop_window_rad: f64,
+    /// The smallest mean probability at the scan's endpoints for a loop match (Cartographer
+    /// uses 0.55 for its global search): below it a match is too weak to bend the graph.
+    pub loop_min_score: f64,
+    /// Information of a scan match per unit of its Gauss-Newton Hessian (seed 1 Eq. 5). The
+    /// Hessian is large across walls and small along a corridor, so the graph bends where the
+    /// scans left it free.
+    pub match_information_scale: f64,
 }
 
 impl Default for SlamParams {
@@ -59,9 +78,15 @@ impl Default for SlamParams {
             log_odds_hit: logit(0.9),
             log_odds_free: logit(0.4),
             search_window_m: 2.0,
-            search_window_rad: 1.2,
-            search_candidates: 4,
+            search_window_rad: std::f64::consts::PI,
             prior_weight_per_point: 0.02,
+            submap_scans: 12,
+            loop_min_scans_back: 48,
+            loop_search_distance_m: 10.0,
+            loop_window_m: 3.0,
+            loop_window_rad: 0.35,
+            loop_min_score: 0.55,
+            match_information_scale: 1.0,
         }
     }
 }

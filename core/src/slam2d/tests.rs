@@ -162,3 +162,50 @@ fn the_occupancy_grid_follows_the_ros_convention() {
     assert_eq!(at(7.0, 0.0), OccupancyGrid::UNKNOWN);
     assert!(grid.data.iter().all(|&v| v == -1 || v == 0 || v == 100));
 }
+
+#[test]
+fn a_turn_of_80_degrees_in_place_is_found_without_odometry() {
+    // The Radish seattle log turns 80.6 degrees between two scans.
+    let mut slam = HectorSlam::new(SlamParams::default());
+    slam.update(&scan_at(&pose(-2.0, -1.0, 0.0)), None);
+    let truth = pose(-2.0, -1.0, -80f64.to_radians());
+    let estimate = slam.update(&scan_at(&truth), None);
+    let (dt, dr) = error(&(pose(-2.0, -1.0, 0.0).inverse() * truth), &estimate);
+    assert!(dt < 0.03 && dr < 0.01, "off by {dt} m, {dr} rad");
+}
+
+/// Three laps of a loop through the room, one scan every ~0.4 m: the laps after the first find
+/// loops against the first, and every pose stays on the true path.
+#[test]
+fn laps_of_the_room_close_loops_and_stay_on_the_true_path() {
+    let mut slam = GraphSlam::new(SlamParams::default());
+    let first = pose(-3.0, 0.0, -std::f64::consts::FRAC_PI_2);
+    let per_lap = 40;
+    let mut truths = Vec::new();
+    for k in 0..3 * per_lap {
+        let a = std::f64::consts::TAU * k as f64 / per_lap as f64;
+        // An ellipse round the pillar, heading along it.
+        let truth = pose(
+            -3.0 * a.cos(),
+            -1.8 * a.sin(),
+            (-1.8 * a.cos()).atan2(3.0 * a.sin()),
+        );
+        slam.update(&scan_at(&truth), None);
+        truths.push(first.inverse() * truth);
+    }
+    slam.optimize();
+    assert!(slam.loop_closures() > 0, "no loop was closed");
+    let poses = slam.poses();
+    assert_eq!(poses.len(), truths.len());
+    let worst = poses
+        .iter()
+        .zip(&truths)
+        .map(|(p, t)| error(t, &p.world_from_robot).0)
+        .fold(0.0f64, f64::max);
+    assert!(worst < 0.05, "worst position error {worst} m");
+    // Sequential constraints: one per scan after the first; the loops come on top.
+    let sequential = slam.constraints().iter().filter(|c| !c.is_loop).count();
+    assert_eq!(sequential, truths.len() - 1);
+    let grid = slam.occupancy_grid();
+    assert!(grid.data.contains(&OccupancyGrid::OCCUPIED));
+}

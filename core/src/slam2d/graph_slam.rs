@@ -1,0 +1,413 @@
+//! 2D SLAM that closes loops: Hector scan matching against local submaps (the front end) and a
+//! pose graph over every scan (the back end), in the manner of Cartographer (Hess et al. 2016).
+//!
+//! Owns the pipeline: each scan is matched, coarse to fine as in [`super::HectorSlam`], against
+//! the older of two overlapping submaps (multi-resolution log-odds maps of `2 * submap_scans`
+//! map updates each, in the front end's own frame, never moved); it becomes a node of the graph,
+//! tied to the previous node by the match, with the match's Gauss-Newton Hessian as its
+//! information (small along a corridor, so the graph bends there). Every second scan looks for a
+//! loop: the nearest scan (by the current estimate) taken at least `loop_min_scans_back` scans
+//! before, with its neighbours, is drawn at their optimised poses into a map in its frame; the
+//! scan is searched in it by branch and bound ([`super::branch_and_bound`]) over a wide window,
+//! and a match above `loop_min_score` that Gauss-Newton keeps within two cells becomes a loop
+//! constraint, after which the graph is optimised ([`super::pose_graph`]). Drawing the old scans
+//! at their optimised poses lets a corrected part of the map close the next loop. The map it
+//! publishes is rebuilt from the optimised poses. No wall clock, no threads.
+
+use nalgebra::{Matrix3, Point2};
+
+use super::StampedPose2;
+use super::branch_and_bound::PrecomputedGrids;
+use super::gauss_newton::{hessian, score};
+use super::matching::{best_match, refine, starts};
+use super::multires::MultiResolutionMap;
+use super::params::SlamParams;
+use super::pose_graph::{Constraint, PoseGraph};
+use super::scan_points::endpoints_in_robot;
+use crate::types::{LaserScan, OccupancyGrid, Pose2, Time};
+
+/// Every this many scans, one loop search (each costs a small map and its precomputed grids).
+const LOOP_SEARCH_EVERY: usize = 2;
+/// At most this many endpoints are scored by the loop search (every k-th beam); Gauss-Newton
+/// refines its pose with all of them.
+const LOOP_SEARCH_POINTS: usize = 180;
+/// Levels of the loop search's precomputed grids: blocks of up to 32 cells (3.2 m at 0.1 m).
+const BRANCH_AND_BOUND_DEPTH: usize = 5;
+/// The weakest information a match can give, per direction (1 m, 1 m, 0.3 rad): a scan that saw
+/// no structure still ties its node to the previous one loosely.
+const INFORMATION_FLOOR: [f64; 3] = [1.0, 1.0, 10.0];
+
+/// A local map of the front end, drawn in its own frame (never moved).
+#[derive(Debug, Clone)]
+struct Submap {
+    map: MultiResolutionMap,
+    /// Map updates so far.
+    scans: usize,
+}
+
+/// One scan: its time, its endpoints and whether it went into the maps.
+#[derive(Debug, Clone)]
+struct Node {
+    stamp: Time,
+    points: Vec<Point2<f64>>,
+    frontend_from_robot: Pose2,
+    inserted: bool,
+}
+
+/// Hector matching on submaps plus a pose graph with loop closures.
+#[derive(Debug, Clone)]
+pub struct GraphSlam {
+    params: SlamParams,
+    robot_from_laser: Pose2,
+    graph: PoseGraph,
+    nodes: Vec<Node>,
+    submaps: Vec<Submap>,
+    /// Indices of the active submaps, oldest (the one matched against) first.
+    active: Vec<usize>,
+    last_step: Pose2,
+    last_odometry: Option<Pose2>,
+    last_insert: Option<Pose2>,
+    used_odometry: bool,
+    loop_closures: usize,
+    loop_closing: bool,
+}
+
+impl GraphSlam {
+    pub fn new(params: SlamParams) -> Self {
+        Self {
+            params,
+            robot_from_laser: Pose2::identity(),
+            graph: PoseGraph::new(),
+            nodes: Vec::new(),
+            submaps: Vec::new(),
+            active: Vec::new(),
+            last_step: Pose2::identity(),
+            last_odometry: None,
+            last_insert: None,
+            used_odometry: false,
+            loop_closures: 0,
+            loop_closing: true,
+        }
+    }
+
+    /// Where the laser is mounted on the robot.
+    pub fn set_robot_from_laser(&mut self, robot_from_laser: Pose2) {
+        self.robot_from_laser = robot_from_laser;
+    }
+
+    /// Turns the loop search off: the front end and the graph of sequential matches alone.
+    pub fn without_loop_closing(mut self) -> Self {
+        self.loop_closing = false;
+        self
+    }
+
+    pub fn params(&self) -> &SlamParams {
+        &self.params
+    }
+
+    /// Matches one scan and returns the robot's pose `world_from_robot` in the optimised map.
+    /// `odometry_prior` is as in [`super::HectorSlam::update`].
+    pub fn update(&mut self, scan: &LaserScan, odometry_prior: Option<Pose2>) -> Pose2 {
+        let points = endpoints_in_robot(
+            scan,
+            &self.robot_from_laser,
+            self.params.min_range_m,
+            self.params.max_range_m,
+        );
+        self.used_odometry |= odometry_prior.is_some();
+        let index = self.nodes.len();
+        let Some(previous) = self.nodes.last() else {
+            let start = odometry_prior.unwrap_or_else(Pose2::identity);
+            self.graph.add_node(start);
+            self.nodes.push(Node {
+                stamp: scan.stamp,
+                points,
+                frontend_from_robot: start,
+                inserted: false,
+            });
+            self.last_odometry = odometry_prior;
+            self.insert(index);
+            return start;
+        };
+        let previous_frontend = previous.frontend_from_robot;
+        let odometry_step = match (odometry_prior, self.last_odometry) {
+            (Some(odom), Some(last)) => Some(last.inverse() * odom),
+            _ => None,
+        };
+        let matched = match self.active.first().map(|&s| &self.submaps[s].map) {
+            Some(map) => {
+                let starts = starts(
+                    map,
+                    &self.params,
+                    &previous_frontend,
+                    &points,
+                    &self.last_step,
+                    odometry_step,
+                );
+                let pose = best_match(map, &self.params, &points, &starts);
+                let information = self.information(map.finest(), &points, &pose);
+                (pose, information)
+            }
+            None => (
+                previous_frontend * odometry_step.unwrap_or(self.last_step),
+                Matrix3::from_diagonal(&INFORMATION_FLOOR.into()),
+            ),
+        };
+        let (frontend_from_robot, information) = matched;
+        let step = previous_frontend.inverse() * frontend_from_robot;
+        self.last_step = step;
+        self.last_odometry = odometry_prior;
+        let world_from_previous = self.graph.nodes()[index - 1];
+        self.graph.add_node(world_from_previous * step);
+        self.graph.add_constraint(Constraint {
+            from: index - 1,
+            to: index,
+            from_from_to: step,
+            information,
+            is_loop: false,
+        });
+        self.nodes.push(Node {
+            stamp: scan.stamp,
+            points,
+            frontend_from_robot,
+            inserted: false,
+        });
+        if self.needs_insert(&frontend_from_robot) {
+            self.insert(index);
+        }
+        if self.loop_closing && self.close_loops(index) {
+            self.graph.optimize(10);
+        }
+        self.graph.nodes()[index]
+    }
+
+    /// The match's information in the robot frame of the matched pose (the frame of the
+    /// constraint's error), from the Hessian in the map frame.
+    fn information(
+        &self,
+        grid: &super::LogOddsGrid,
+        points: &[Point2<f64>],
+        map_from_robot: &Pose2,
+    ) -> Matrix3<f64> {
+        let h = hessian(grid, points, map_from_robot) * self.params.match_information_scale;
+        let rotation = map_from_robot.rotation.to_rotation_matrix().into_inner();
+        let mut a = Matrix3::identity();
+        a.fixed_view_mut::<2, 2>(0, 0).copy_from(&rotation);
+        a.transpose() * h * a + Matrix3::from_diagonal(&INFORMATION_FLOOR.into())
+    }
+
+    fn needs_insert(&self, frontend_from_robot: &Pose2) -> bool {
+        let Some(last) = self.last_insert else {
+            return true;
+        };
+        let delta = last.inverse() * frontend_from_robot;
+        delta.translation.vector.norm() >= self.params.map_update_distance_m
+            || delta.rotation.angle().abs() >= self.params.map_update_angle_rad
+    }
+
+    /// Puts node `index`'s scan into the active submaps, starting a new submap halfway through
+    /// the newest and finishing the oldest when it is full.
+    fn insert(&mut self, index: usize) {
+        let half = self.params.submap_scans.max(1);
+        let needs_new = self
+            .active
+            .last()
+            .is_none_or(|&s| self.submaps[s].scans >= half);
+        if needs_new {
+            self.submaps.push(Submap {
+                map: MultiResolutionMap::new(self.params.resolution_m, self.params.levels),
+                scans: 0,
+            });
+            self.active.push(self.submaps.len() - 1);
+        }
+        let node = &mut self.nodes[index];
+        node.inserted = true;
+        let pose = node.frontend_from_robot;
+        let sensor = pose * (self.robot_from_laser * Point2::origin());
+        let endpoints: Vec<Point2<f64>> = node.points.iter().map(|p| pose * p).collect();
+        for &s in &self.active {
+            let submap = &mut self.submaps[s];
+            submap.map.integrate(
+                sensor,
+                &endpoints,
+                self.params.log_odds_hit,
+                self.params.log_odds_free,
+            );
+            submap.scans += 1;
+        }
+        self.last_insert = Some(pose);
+        if let Some(&oldest) = self.active.first()
+            && self.submaps[oldest].scans >= 2 * half
+        {
+            // A finished submap is not matched against again: free its cells.
+            self.submaps[oldest].map = MultiResolutionMap::new(self.params.resolution_m, 1);
+            self.active.remove(0);
+        }
+    }
+
+    /// Searches the scans near node `index`'s estimate, taken long before it, for a loop:
+    /// the nearest such scan and its neighbours are drawn at their current (optimised) poses
+    /// into a map in that scan's frame, which is searched by branch and bound. Returns whether
+    /// a constraint was added.
+    fn close_loops(&mut self, index: usize) -> bool {
+        let gap = self.params.loop_min_scans_back;
+        if index < gap || !index.is_multiple_of(LOOP_SEARCH_EVERY) {
+            return false;
+        }
+        let poses = self.graph.nodes();
+        let world_from_robot = poses[index];
+        let here = world_from_robot.translation.vector;
+        let Some((nearest, distance)) = (0..index - gap)
+            .filter(|&k| self.nodes[k].inserted)
+            .map(|k| (k, (poses[k].translation.vector - here).norm()))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+        else {
+            return false;
+        };
+        if distance > self.params.loop_search_distance_m {
+            return false;
+        }
+        let half = self.params.submap_scans / 2;
+        let lo = nearest.saturating_sub(half);
+        let hi = (nearest + half).min(index - gap);
+        let world_from_centre = poses[nearest];
+        let centre_from_world = world_from_centre.inverse();
+        // The old scans in the frame of the nearest, sized once so that the grid never grows.
+        let drawn: Vec<(Point2<f64>, Vec<Point2<f64>>)> = (lo..=hi)
+            .filter(|&k| self.nodes[k].inserted)
+            .map(|k| {
+                let centre_from_robot = centre_from_world * poses[k];
+                let sensor = centre_from_robot * (self.robot_from_laser * Point2::origin());
+                let endpoints = self.nodes[k]
+                    .points
+                    .iter()
+                    .map(|p| centre_from_robot * p)
+                    .collect();
+                (sensor, endpoints)
+            })
+            .collect();
+        let mut map = MultiResolutionMap::new(self.params.resolution_m, 2);
+        let all = drawn.iter().flat_map(|(s, e)| std::iter::once(s).chain(e));
+        let (lo_m, hi_m) = all.fold(
+            (
+                Point2::new(f64::MAX, f64::MAX),
+                Point2::new(f64::MIN, f64::MIN),
+            ),
+            |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+        );
+        if lo_m.x > hi_m.x {
+            return false;
+        }
+        map.ensure_covers(lo_m, hi_m);
+        for (sensor, endpoints) in &drawn {
+            map.integrate(
+                *sensor,
+                endpoints,
+                self.params.log_odds_hit,
+                self.params.log_odds_free,
+            );
+        }
+        // Searched on the coarser level (a quarter of the cells), refined on both.
+        let Some(coarse) = map.levels().last() else {
+            return false;
+        };
+        let grids = PrecomputedGrids::new(coarse, BRANCH_AND_BOUND_DEPTH);
+        let points = &self.nodes[index].points;
+        let stride = points.len().div_ceil(LOOP_SEARCH_POINTS).max(1);
+        let sampled: Vec<Point2<f64>> = points.iter().step_by(stride).copied().collect();
+        let guess = centre_from_world * world_from_robot;
+        let Some(found) = grids.search(
+            &sampled,
+            &guess,
+            self.params.loop_window_m,
+            self.params.loop_window_rad,
+            self.params.loop_min_score,
+        ) else {
+            return false;
+        };
+        let refined = refine(
+            map.levels(),
+            &self.params,
+            points,
+            found.world_from_robot,
+            None,
+        );
+        let moved = found.world_from_robot.inverse() * refined;
+        if moved.translation.vector.norm() > 2.0 * coarse.cell_m()
+            || score(map.finest(), points, &refined) < self.params.loop_min_score
+        {
+            return false;
+        }
+        let information = self.information(map.finest(), points, &refined);
+        self.graph.add_constraint(Constraint {
+            from: nearest,
+            to: index,
+            from_from_to: refined,
+            information,
+            is_loop: true,
+        });
+        self.loop_closures += 1;
+        true
+    }
+
+    /// The robot's poses in the optimised map, one per scan given to [`Self::update`].
+    pub fn poses(&self) -> Vec<StampedPose2> {
+        self.nodes
+            .iter()
+            .zip(self.graph.nodes())
+            .map(|(n, p)| StampedPose2 {
+                stamp: n.stamp,
+                world_from_robot: *p,
+            })
+            .collect()
+    }
+
+    /// Whether any update was given an odometry prior.
+    pub fn used_odometry(&self) -> bool {
+        self.used_odometry
+    }
+
+    /// Loop constraints added so far.
+    pub fn loop_closures(&self) -> usize {
+        self.loop_closures
+    }
+
+    /// The graph's constraints: one per scan after the first, then the loops.
+    pub fn constraints(&self) -> &[Constraint] {
+        self.graph.constraints()
+    }
+
+    pub fn submaps(&self) -> usize {
+        self.submaps.len()
+    }
+
+    /// Optimises the whole graph once more (say, at the end of a log).
+    pub fn optimize(&mut self) {
+        self.graph.optimize(20);
+    }
+
+    /// The map of every inserted scan at its optimised pose (finest level only).
+    pub fn map(&self) -> MultiResolutionMap {
+        let mut map = MultiResolutionMap::new(self.params.resolution_m, 1);
+        for (node, pose) in self.nodes.iter().zip(self.graph.nodes()) {
+            if !node.inserted {
+                continue;
+            }
+            let sensor = pose * (self.robot_from_laser * Point2::origin());
+            let endpoints: Vec<Point2<f64>> = node.points.iter().map(|p| pose * p).collect();
+            map.integrate(
+                sensor,
+                &endpoints,
+                self.params.log_odds_hit,
+                self.params.log_odds_free,
+            );
+        }
+        map
+    }
+
+    /// [`Self::map`] as a ROS occupancy grid in frame `map`.
+    pub fn occupancy_grid(&self) -> OccupancyGrid {
+        let stamp = self.nodes.last().map_or(Time::ZERO, |n| n.stamp);
+        self.map().occupancy_grid("map", stamp)
+    }
+}
