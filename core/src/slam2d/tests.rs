@@ -209,3 +209,23 @@ fn laps_of_the_room_close_loops_and_stay_on_the_true_path() {
     let grid = slam.occupancy_grid();
     assert!(grid.data.contains(&OccupancyGrid::OCCUPIED));
 }
+
+#[test]
+fn scans_without_returns_neither_panic_nor_lose_the_poses_so_far() {
+    let mut slam = GraphSlam::new(SlamParams::default());
+    let blind = LaserScan {
+        ranges_m: vec![f32::INFINITY; 541],
+        ..scan_at(&Pose2::identity())
+    };
+    slam.update(&blind, None);
+    slam.update(&scan_at(&Pose2::identity()), None);
+    slam.update(&blind, None);
+    let truth = pose(0.3, 0.1, 0.05);
+    let estimate = slam.update(&scan_at(&truth), None);
+    assert_eq!(slam.poses().len(), 4);
+    assert!(estimate.translation.vector.iter().all(|v| v.is_finite()));
+    let mut hector = HectorSlam::new(SlamParams::default());
+    hector.update(&blind, None);
+    hector.update(&blind, None);
+    assert_eq!(hector.poses().len(), 2);
+}
