@@ -83,7 +83,7 @@ fn intel_lab_stays_within_the_bar_against_the_corrected_poses() {
 }
 
 #[test]
-#[ignore = "bar not met yet: a wrong turn early on splits the map (ATE ~15 m); run with --ignored"]
+#[ignore = "bar not met yet: a wrong turn early on splits the map (ATE ~14 m); run with --ignored"]
 fn csail_stays_within_the_bar_against_the_corrected_poses() {
     check_carmen_log("csail-corrected.log.gz", 406);
 }

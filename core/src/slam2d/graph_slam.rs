@@ -5,12 +5,13 @@
 //! the older of two overlapping submaps (multi-resolution log-odds maps of `2 * submap_scans`
 //! map updates each, in the front end's own frame, never moved); it becomes a node of the graph,
 //! tied to the previous node by the match, with the match's Gauss-Newton Hessian as its
-//! information (small along a corridor, so the graph bends there). Every second scan looks for a
+//! information (small along a corridor, so the graph bends there). Every third scan looks for a
 //! loop: the nearest scan (by the current estimate) taken at least `loop_min_scans_back` scans
 //! before, with its neighbours, is drawn at their optimised poses into a map in its frame; the
 //! scan is searched in it by branch and bound ([`super::branch_and_bound`]) over a wide window,
 //! and a match above `loop_min_score` that Gauss-Newton keeps within two cells becomes a loop
-//! constraint, after which the graph is optimised ([`super::pose_graph`]). Drawing the old scans
+//! constraint; the graph is optimised ([`super::pose_graph`]) when loops came in, at most every
+//! 30 scans, and once more at the end ([`GraphSlam::optimize`]). Drawing the old scans
 //! at their optimised poses lets a corrected part of the map close the next loop. The map it
 //! publishes is rebuilt from the optimised poses. No wall clock, no threads.
 
@@ -27,7 +28,11 @@ use super::scan_points::endpoints_in_robot;
 use crate::types::{LaserScan, OccupancyGrid, Pose2, Time};
 
 /// Every this many scans, one loop search (each costs a small map and its precomputed grids).
-const LOOP_SEARCH_EVERY: usize = 2;
+const LOOP_SEARCH_EVERY: usize = 3;
+/// The graph is optimised when new loops came in, at most once per this many scans (one
+/// optimisation of a 900-node graph costs about as much as 20 scans; the loop window of
+/// +-3 m covers what the estimate drifts meanwhile).
+const OPTIMIZE_EVERY: usize = 30;
 /// At most this many endpoints are scored by the loop search (every k-th beam); Gauss-Newton
 /// refines its pose with all of them.
 const LOOP_SEARCH_POINTS: usize = 180;
@@ -70,6 +75,9 @@ pub struct GraphSlam {
     used_odometry: bool,
     loop_closures: usize,
     loop_closing: bool,
+    /// Loop constraints added since the last optimisation, and the scan it ran at.
+    unoptimized_loops: usize,
+    last_optimized: usize,
 }
 
 impl GraphSlam {
@@ -87,6 +95,8 @@ impl GraphSlam {
             used_odometry: false,
             loop_closures: 0,
             loop_closing: true,
+            unoptimized_loops: 0,
+            last_optimized: 0,
         }
     }
 
@@ -176,7 +186,12 @@ impl GraphSlam {
             self.insert(index);
         }
         if self.loop_closing && self.close_loops(index) {
+            self.unoptimized_loops += 1;
+        }
+        if self.unoptimized_loops > 0 && index >= self.last_optimized + OPTIMIZE_EVERY {
             self.graph.optimize(10);
+            self.unoptimized_loops = 0;
+            self.last_optimized = index;
         }
         self.graph.nodes()[index]
     }
