@@ -16,7 +16,10 @@
 //! filter); with them the grid detector's points are clustered; each cluster's representative
 //! gets its gain and a place to stand (the reachable cell nearest to it within
 //! `goal_search_m`, in line of sight); the assigner's score `gain_weight * gain - travel`, with
-//! the gain times `hysteresis_gain` near the current goal, picks the goal.
+//! the gain times `hysteresis_gain` near the current goal, picks the goal. When no cluster
+//! has a reachable place to stand, the reachable cell that sees the most unknown space (at
+//! least `min_gain_m2`, not visited) is the goal; only when there is none either is the
+//! exploration done.
 
 pub mod frontier;
 pub mod mapper;
@@ -276,8 +279,57 @@ impl Explorer {
                 self.current = Some(goal.frontier_in_map);
                 Decision::Goal(goal)
             }
-            None => Decision::Done { unreachable },
+            None => match self.edge_goal(&nav, &reach, grid) {
+                Some(goal) => {
+                    self.current = Some(goal.frontier_in_map);
+                    Decision::Goal(goal)
+                }
+                None => Decision::Done { unreachable },
+            },
         }
+    }
+
+    /// When no frontier can be reached: the reachable cell that sees the most unknown space
+    /// (at least `min_gain_m2`, not visited), by the same score. Round a start where the first
+    /// scans leave the body too little known-free room to stand near any frontier, moving is
+    /// the only way to see more.
+    fn edge_goal(&self, nav: &NavGrid, reach: &Reach, grid: &OccupancyGrid) -> Option<Goal> {
+        let p = &self.params;
+        let frame = *nav.frame();
+        let stride = 4;
+        let mut best: Option<(Goal, usize)> = None;
+        for r in (0..frame.rows).step_by(stride) {
+            for c in (0..frame.cols).step_by(stride) {
+                let i = frame.index(c, r);
+                if !reach.is_reachable(i) {
+                    continue;
+                }
+                let at = frame.center_in_map(i);
+                if self.is_visited(at) {
+                    continue;
+                }
+                let gain = information_gain_m2(grid, at, p.gain_radius_m);
+                if gain < p.min_gain_m2 {
+                    continue;
+                }
+                let travel = reach.length_m(i);
+                let score = p.gain_weight * gain - travel;
+                if best.as_ref().is_none_or(|(b, _)| score > b.score) {
+                    let goal = Goal {
+                        frontier_in_map: at,
+                        stand_in_map: at,
+                        waypoints_in_map: Vec::new(),
+                        gain_m2: gain,
+                        travel_m: travel,
+                        score,
+                    };
+                    best = Some((goal, i));
+                }
+            }
+        }
+        let (mut goal, stand) = best?;
+        goal.waypoints_in_map = reach.path_to(stand, p.waypoint_spacing_m)?;
+        Some(goal)
     }
 }
 
@@ -412,5 +464,41 @@ mod tests {
             explorer.plan(&known, &robot),
             Decision::Done { unreachable: 0 }
         );
+    }
+
+    /// With no frontier to go to, the explorer goes to the reachable cell that sees the most
+    /// unknown space, and there is none once the room is known.
+    #[test]
+    fn the_edge_goal_is_a_reachable_cell_that_sees_unknown_space() {
+        let grid = half_seen_room();
+        let explorer = Explorer::new(ExploreParams::default(), 7);
+        let nav = NavGrid::new(&grid, 0.0, &explorer.params.nav);
+        let start = nav
+            .nearest_passable(Point2::new(1.0, 2.0), 0.5)
+            .expect("a start");
+        let reach = nav.reach(start);
+        let goal = explorer
+            .edge_goal(&nav, &reach, &grid)
+            .expect("an edge goal");
+        assert!(goal.gain_m2 >= explorer.params.min_gain_m2);
+        assert!(
+            goal.stand_in_map.x > 2.0,
+            "towards the unknown half: {:?}",
+            goal.stand_in_map
+        );
+        let frame = *nav.frame();
+        let cell = frame.cell_of(goal.stand_in_map).expect("inside");
+        assert!(reach.is_reachable(cell));
+        assert!(goal.waypoints_in_map.len() >= 2);
+
+        let mut known = half_seen_room();
+        for v in known.data.iter_mut() {
+            if *v == -1 {
+                *v = 100;
+            }
+        }
+        let nav = NavGrid::new(&known, 0.0, &explorer.params.nav);
+        let reach = nav.reach(start);
+        assert!(explorer.edge_goal(&nav, &reach, &known).is_none());
     }
 }
