@@ -329,8 +329,8 @@ fn map_from_poses(log: &LaserLog, reference: &[Pose2], params: &SlamParams) -> O
             params.min_range_m,
             params.max_range_m,
         );
-        let endpoints: Vec<Point2<f64>> = points.iter().map(|p| world_from_robot * p).collect();
-        let sensor = world_from_robot * (log.robot_from_laser * Point2::origin());
+        let (sensor, endpoints) =
+            scan_points::in_world(&points, world_from_robot, &log.robot_from_laser);
         map.integrate(
             sensor,
             &endpoints,

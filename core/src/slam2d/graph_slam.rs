@@ -20,11 +20,11 @@ use nalgebra::{Matrix3, Point2};
 use super::StampedPose2;
 use super::branch_and_bound::PrecomputedGrids;
 use super::gauss_newton::{hessian, score};
-use super::matching::{best_match, refine, starts};
+use super::matching::{best_match, odometry_step, refine, starts};
 use super::multires::MultiResolutionMap;
 use super::params::SlamParams;
 use super::pose_graph::{Constraint, PoseGraph};
-use super::scan_points::endpoints_in_robot;
+use super::scan_points::{endpoints_in_robot, in_world};
 use crate::types::{LaserScan, OccupancyGrid, Pose2, Time};
 
 /// Every this many scans, one loop search (each costs a small map and its precomputed grids).
@@ -140,10 +140,7 @@ impl GraphSlam {
             return start;
         };
         let previous_frontend = previous.frontend_from_robot;
-        let odometry_step = match (odometry_prior, self.last_odometry) {
-            (Some(odom), Some(last)) => Some(last.inverse() * odom),
-            _ => None,
-        };
+        let odometry_step = odometry_step(odometry_prior, self.last_odometry);
         let matched = match self.active.first().map(|&s| &self.submaps[s].map) {
             Some(map) => {
                 let starts = starts(
@@ -238,8 +235,7 @@ impl GraphSlam {
         let node = &mut self.nodes[index];
         node.inserted = true;
         let pose = node.frontend_from_robot;
-        let sensor = pose * (self.robot_from_laser * Point2::origin());
-        let endpoints: Vec<Point2<f64>> = node.points.iter().map(|p| pose * p).collect();
+        let (sensor, endpoints) = in_world(&node.points, &pose, &self.robot_from_laser);
         for &s in &self.active {
             let submap = &mut self.submaps[s];
             submap.map.integrate(
@@ -292,13 +288,11 @@ impl GraphSlam {
             .filter(|&k| self.nodes[k].inserted)
             .map(|k| {
                 let centre_from_robot = centre_from_world * poses[k];
-                let sensor = centre_from_robot * (self.robot_from_laser * Point2::origin());
-                let endpoints = self.nodes[k]
-                    .points
-                    .iter()
-                    .map(|p| centre_from_robot * p)
-                    .collect();
-                (sensor, endpoints)
+                in_world(
+                    &self.nodes[k].points,
+                    &centre_from_robot,
+                    &self.robot_from_laser,
+                )
             })
             .collect();
         let mut map = MultiResolutionMap::new(self.params.resolution_m, 2);
@@ -408,8 +402,7 @@ impl GraphSlam {
             if !node.inserted {
                 continue;
             }
-            let sensor = pose * (self.robot_from_laser * Point2::origin());
-            let endpoints: Vec<Point2<f64>> = node.points.iter().map(|p| pose * p).collect();
+            let (sensor, endpoints) = in_world(&node.points, pose, &self.robot_from_laser);
             map.integrate(
                 sensor,
                 &endpoints,

@@ -7,10 +7,10 @@
 
 use nalgebra::Point2;
 
-use super::matching::{best_match, starts};
+use super::matching::{best_match, odometry_step, starts};
 use super::multires::MultiResolutionMap;
 use super::params::SlamParams;
-use super::scan_points::endpoints_in_robot;
+use super::scan_points::{endpoints_in_robot, in_world};
 use crate::types::{LaserScan, OccupancyGrid, Pose2, Time};
 
 /// A pose of the robot at a scan's time: `world_from_robot`, world = the SLAM map frame.
@@ -63,9 +63,9 @@ impl HectorSlam {
     /// Matches one scan against the map and returns the robot's pose `world_from_robot`.
     ///
     /// `odometry_prior` is the robot's odometry pose (`odom_from_robot`) at the scan's time; only
-    /// its increment since the previous scan is used, as the matcher's start. Without it the start
-    /// is the constant-velocity prediction, and a few yaw offsets around it and around the last
-    /// pose are tried. The first scan defines the world frame (at its odometry pose when given).
+    /// its increment since the previous scan is used, as the matcher's start. Without it the starts
+    /// are the constant-velocity prediction, the last pose and the exact best pose of the search
+    /// window ([`super::matching::starts`]). The first scan defines the world frame (at its odometry pose when given).
     pub fn update(&mut self, scan: &LaserScan, odometry_prior: Option<Pose2>) -> Pose2 {
         let points = endpoints_in_robot(
             scan,
@@ -77,17 +77,13 @@ impl HectorSlam {
             None => odometry_prior.unwrap_or_else(Pose2::identity),
             Some(previous) => {
                 let previous = previous.world_from_robot;
-                let odometry_step = match (odometry_prior, self.last_odometry) {
-                    (Some(odom), Some(last)) => Some(last.inverse() * odom),
-                    _ => None,
-                };
                 let starts = starts(
                     &self.map,
                     &self.params,
                     &previous,
                     &points,
                     &self.last_step,
-                    odometry_step,
+                    odometry_step(odometry_prior, self.last_odometry),
                 );
                 best_match(&self.map, &self.params, &points, &starts)
             }
@@ -117,11 +113,8 @@ impl HectorSlam {
     }
 
     fn integrate(&mut self, points_in_robot: &[Point2<f64>], world_from_robot: &Pose2) {
-        let sensor = world_from_robot * (self.robot_from_laser * Point2::origin());
-        let endpoints: Vec<Point2<f64>> = points_in_robot
-            .iter()
-            .map(|p| world_from_robot * p)
-            .collect();
+        let (sensor, endpoints) =
+            in_world(points_in_robot, world_from_robot, &self.robot_from_laser);
         self.map.integrate(
             sensor,
             &endpoints,

@@ -12,6 +12,11 @@ use super::multires::MultiResolutionMap;
 use super::params::SlamParams;
 use crate::types::Pose2;
 
+/// The odometry's increment `previous_from_current` between two scans, when both have a pose.
+pub fn odometry_step(current: Option<Pose2>, previous: Option<Pose2>) -> Option<Pose2> {
+    Some(previous?.inverse() * current?)
+}
+
 /// Start poses for matching against `map`: the odometry prediction alone when odometry is given
 /// (`odometry_step`, `previous_from_current`), else the constant-velocity prediction
 /// (`last_step`), the last pose, and the best pose of the exact search of the whole window

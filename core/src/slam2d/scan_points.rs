@@ -25,3 +25,18 @@ pub fn endpoints_in_robot(
         })
         .collect()
 }
+
+/// A scan placed at `world_from_robot`: the sensor's position and the endpoints in the world,
+/// as a map update takes them.
+pub fn in_world(
+    points_in_robot: &[Point2<f64>],
+    world_from_robot: &Pose2,
+    robot_from_laser: &Pose2,
+) -> (Point2<f64>, Vec<Point2<f64>>) {
+    let sensor = world_from_robot * (robot_from_laser * Point2::origin());
+    let endpoints = points_in_robot
+        .iter()
+        .map(|p| world_from_robot * p)
+        .collect();
+    (sensor, endpoints)
+}
