@@ -15,6 +15,7 @@
 use std::collections::VecDeque;
 use std::time::Instant;
 
+use crate::map_picture::MapPicture;
 use anyhow::Context;
 use nalgebra::Point2;
 use rayon::prelude::*;
@@ -42,6 +43,8 @@ const SPEED_MPS: f64 = 0.5;
 /// The robot stands this long before the first round: about eight scans, so the cells around
 /// it are known free (four passes) rather than uncertain.
 const INITIAL_SCAN_S: f64 = 1.5;
+/// The bar on the Hausdorff distance; walls farther apart than this are marked in the picture.
+const WALL_TOLERANCE_M: f64 = 0.10;
 /// Rounds in a row without a cell to stand on before giving up.
 const MAX_STUCK: usize = 5;
 
@@ -51,6 +54,8 @@ pub struct ExploreArgs {
     pub sites: std::ops::Range<u64>,
     pub small: bool,
     pub max_duration_s: f64,
+    /// Where to draw each site's map (`OUT.png`, or `OUT-SEED.png` for a range of sites).
+    pub map_png: Option<std::path::PathBuf>,
 }
 
 /// Explored area at one time.
@@ -111,7 +116,17 @@ pub fn run(args: &ExploreArgs) -> anyhow::Result<Vec<ExploreReport>> {
     args.sites
         .clone()
         .into_par_iter()
-        .map(|seed| explore_site(seed, &config, args.max_duration_s))
+        .map(|seed| {
+            let picture = args.map_png.as_ref().map(|out| {
+                if args.sites.end - args.sites.start == 1 {
+                    out.clone()
+                } else {
+                    let stem = out.file_stem().unwrap_or_default().to_string_lossy();
+                    out.with_file_name(format!("{stem}-{seed}.png"))
+                }
+            });
+            explore_site(seed, &config, args.max_duration_s, picture.as_deref())
+        })
         .collect()
 }
 
@@ -119,6 +134,7 @@ fn explore_site(
     seed: u64,
     config: &IndoorConfig,
     max_duration_s: f64,
+    map_png: Option<&std::path::Path>,
 ) -> anyhow::Result<ExploreReport> {
     let wall_clock = Instant::now();
     let indoor = IndoorSite::generate(seed, config)
@@ -141,6 +157,7 @@ fn explore_site(
     let mut next_record_s = 0.0;
     let mut stuck = 0usize;
     let mut samples = Vec::new();
+    let mut walked_in_map = vec![start_xy];
     let mut unreachable_frontiers = 0;
     let stop_reason;
     loop {
@@ -166,6 +183,8 @@ fn explore_site(
                 _ => {}
             }
         }
+        let here = sim.robot().planar_pose().translation.vector;
+        walked_in_map.push(Point2::from(here));
         while poses.len() > 400 {
             poses.pop_front();
         }
@@ -224,7 +243,6 @@ fn explore_site(
         explored_fraction,
     });
     let walls = truth.wall_distances(&grid);
-
     // The drone: from the start to the farthest place it can reach on the map.
     let uav_params = UavPathParams::default();
     let bf = Brushfire::of_grid(&grid, Obstacles::OccupiedOrUnknown);
@@ -244,6 +262,20 @@ fn explore_site(
             ),
             Err(e) => (None, None, None, Vec::new(), Some(e.to_string()), 0, 0),
         };
+    if let Some(out) = map_png {
+        let mut picture = MapPicture::new(&grid)?;
+        picture.polyline(&walked_in_map, [40, 90, 220]);
+        if let Ok(p) = &uav {
+            picture.polyline(&p.waypoints_in_map, [20, 170, 60]);
+        }
+        for &i in walls.misplaced_map_walls.iter() {
+            picture.paint(i, [220, 0, 220]);
+        }
+        for &i in walls.missed_true_walls.iter() {
+            picture.paint(i, [230, 40, 30]);
+        }
+        picture.write(out)?;
+    }
     Ok(ExploreReport {
         site: seed,
         mapping: "true_pose",
@@ -329,6 +361,10 @@ struct Truth {
 }
 
 struct WallDistances {
+    /// Map wall cells farther than `WALL_TOLERANCE_M` from a true wall (cell indices).
+    misplaced_map_walls: Vec<usize>,
+    /// True wall cells farther than `WALL_TOLERANCE_M` from a map wall.
+    missed_true_walls: Vec<usize>,
     map_to_truth_m: f64,
     truth_to_map_m: f64,
     all_occupied_m: f64,
@@ -409,18 +445,25 @@ impl Truth {
             .collect();
         let map_distance = distance_transform_m(cols, rows, self.frame.cell_m, |i| walls[i]);
         let mut all = Vec::new();
+        let (mut misplaced_map_walls, mut missed_true_walls) = (Vec::new(), Vec::new());
         let (mut map_to_truth, mut truth_to_map, mut all_occupied) = (0.0f64, 0.0f64, 0.0f64);
         for i in 0..cols * rows {
             if occupied[i] {
                 let d = f64::from(self.wall_distance_m[i]);
                 all_occupied = all_occupied.max(d);
                 if walls[i] {
+                    if d > WALL_TOLERANCE_M {
+                        misplaced_map_walls.push(i);
+                    }
                     map_to_truth = map_to_truth.max(d);
                     all.push(d);
                 }
             }
             if self.reference_walls[i] {
                 let d = f64::from(map_distance[i]);
+                if d > WALL_TOLERANCE_M {
+                    missed_true_walls.push(i);
+                }
                 truth_to_map = truth_to_map.max(d);
                 all.push(d);
             }
@@ -431,6 +474,8 @@ impl Truth {
             .copied()
             .unwrap_or(f64::INFINITY);
         WallDistances {
+            misplaced_map_walls,
+            missed_true_walls,
             map_to_truth_m: map_to_truth,
             truth_to_map_m: truth_to_map,
             all_occupied_m: all_occupied.max(truth_to_map),
@@ -506,6 +551,6 @@ fn summary(reports: &[ExploreReport]) -> serde_json::Value {
         "total_collisions": reports.iter().map(|r| r.collisions).sum::<u64>(),
         "min_uav_clearance_m": min(&|r| r.uav_min_clearance_m.unwrap_or(0.0)),
         "uav_failures": reports.iter().filter(|r| r.uav_error.is_some()).count(),
-        "sites_meeting_bar": reports.iter().filter(|r| r.explored_fraction >= 0.95 && r.hausdorff_m <= 0.10 && r.collisions == 0 && r.uav_min_clearance_m.is_some_and(|c| c >= r.uav_safety_radius_m)).count(),
+        "sites_meeting_bar": reports.iter().filter(|r| r.explored_fraction >= 0.95 && r.hausdorff_m <= WALL_TOLERANCE_M + 1e-6 && r.collisions == 0 && r.uav_min_clearance_m.is_some_and(|c| c >= r.uav_safety_radius_m)).count(),
     })
 }

@@ -10,6 +10,7 @@ mod connect_cmd;
 mod dataset_cmd;
 mod eval_cmd;
 mod explore_cmd;
+mod map_picture;
 mod map_png;
 mod robot_cmd;
 mod run_cmd;
@@ -211,6 +212,10 @@ enum Command {
         /// Stop exploring after this many simulated seconds.
         #[arg(long, default_value_t = 1500.0)]
         max_duration: f64,
+        /// Draw each site's map with the robot's path, the drone's path and where the map's walls
+        /// miss the true ones (for a range of sites the seed goes into the name: OUT-SEED.png).
+        #[arg(long, value_name = "OUT.png")]
+        map: Option<PathBuf>,
         /// Print JSON (keys documented in the README).
         #[arg(long)]
         json: bool,
@@ -420,11 +425,13 @@ fn main() -> ExitCode {
             sites,
             small,
             max_duration,
+            map,
             json,
         }) => explore_cmd::run(&explore_cmd::ExploreArgs {
             sites,
             small,
             max_duration_s: max_duration,
+            map_png: map,
         })
         .and_then(|reports| explore_cmd::print(&reports, json)),
         Some(Command::Robot {

@@ -11,6 +11,7 @@ use std::io::Read;
 use std::path::Path;
 use std::time::Instant;
 
+use crate::map_picture::MapPicture;
 use anyhow::Context;
 use nalgebra::Point2;
 use sitescan_core::io::{CarmenLog, McapWriter, Message, Recording, Role};
@@ -341,34 +342,15 @@ fn map_from_poses(log: &LaserLog, reference: &[Pose2], params: &SlamParams) -> O
     map.occupancy_grid("map", sitescan_core::types::Time::ZERO)
 }
 
-/// The map as a picture (north up): unknown grey, free white, occupied black, the path red.
+/// The map as a picture: the path red.
 fn write_map_png(grid: &OccupancyGrid, path_in_map: &[Pose2], out: &Path) -> anyhow::Result<()> {
-    let (w, h) = (grid.width as usize, grid.height as usize);
-    anyhow::ensure!(w > 0 && h > 0, "the map is empty: nothing to draw");
-    let mut rgb = vec![0u8; w * h * 3];
-    for row in 0..h {
-        for col in 0..w {
-            let v = match grid.data[row * w + col] {
-                OccupancyGrid::UNKNOWN => 160,
-                OccupancyGrid::OCCUPIED => 0,
-                _ => 255,
-            };
-            let i = ((h - 1 - row) * w + col) * 3;
-            rgb[i..i + 3].fill(v);
-        }
-    }
-    for p in path_in_map {
-        if let Some(cell) = grid.cell_at(Point2::new(p.translation.x, p.translation.y)) {
-            let i = ((h - 1 - cell.row as usize) * w + cell.col as usize) * 3;
-            rgb[i..i + 3].copy_from_slice(&[220, 30, 30]);
-        }
-    }
-    let file = std::fs::File::create(out).with_context(|| format!("creating {}", out.display()))?;
-    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    encoder.write_header()?.write_image_data(&rgb)?;
-    Ok(())
+    let mut picture = MapPicture::new(grid)?;
+    let path: Vec<Point2<f64>> = path_in_map
+        .iter()
+        .map(|p| Point2::new(p.translation.x, p.translation.y))
+        .collect();
+    picture.polyline(&path, [220, 30, 30]);
+    picture.write(out)
 }
 
 /// `/slam_out_pose` per scan and the final `/map`, as hector_mapping publishes them.

@@ -3,7 +3,8 @@
 //!
 //! Owns [`LogOddsMapper`] and [`MapperParams`]. Each beam is traced (Bresenham) from the
 //! laser's cell to its end point's: the cells on the way get the miss update, the end cell the
-//! hit update (Hector's `logit(0.4)` and `logit(0.9)`). Every beam is placed with the laser's
+//! hit update (Hector's `logit(0.4)` and `logit(0.9)`; the hit scaled down where the range
+//! noise spreads a return over more than a cell). Every beam is placed with the laser's
 //! pose at its own time (the caller hands a pose per offset into the scan), so a moving robot's
 //! walls stay straight. Beams without a return are skipped; returns beyond `max_range_m` clear
 //! free space up to there and mark nothing. Does not own scan matching (`slam2d` does).
@@ -30,6 +31,11 @@ pub struct MapperParams {
     /// Returns farther than this only clear space. 8 m: the A1's range noise there (8 cm) is
     /// about the map's accuracy bar; nearer returns of the same wall are better.
     pub max_range_m: f64,
+    /// Range noise of the laser as a fraction of the range (the RPLidar A1's datasheet: 1 %).
+    /// A return whose noise spreads over more than a cell says less about that cell: its hit
+    /// is scaled by the cell over twice the noise, so far returns do not grow walls into the
+    /// room (beams passing through still clear them).
+    pub range_noise_fraction: f64,
 }
 
 impl Default for MapperParams {
@@ -41,6 +47,7 @@ impl Default for MapperParams {
             miss_logodds: -0.405,
             clamp_logodds: 6.0,
             max_range_m: 8.0,
+            range_noise_fraction: 0.01,
         }
     }
 }
@@ -98,12 +105,34 @@ impl LogOddsMapper {
             let r = f64::from(r);
             let hit = r <= max_range;
             let end = pose * Point2::new(a.cos() * r.min(max_range), a.sin() * r.min(max_range));
-            self.trace(Point2::from(pose.translation.vector), end, hit);
+            let sigma_m = self.params.range_noise_fraction * r;
+            let weight = if sigma_m > 0.0 {
+                (self.frame.cell_m / (2.0 * sigma_m)).min(1.0) as f32
+            } else {
+                1.0
+            };
+            // The last sigma of a hit's beam may lie behind the surface: it frees nothing there.
+            let keep_m = if hit { sigma_m } else { 0.0 };
+            self.trace(
+                Point2::from(pose.translation.vector),
+                end,
+                hit,
+                weight,
+                keep_m,
+            );
         }
     }
 
-    /// Misses from `from` to `to`, a hit at `to` when `hit`.
-    fn trace(&mut self, from: Point2<f64>, to: Point2<f64>, hit: bool) {
+    /// Misses from `from` to `to` but on the last `keep_m` (whole cells), a hit of `hit_weight`
+    /// times the hit update at `to` when `hit`.
+    fn trace(
+        &mut self,
+        from: Point2<f64>,
+        to: Point2<f64>,
+        hit: bool,
+        hit_weight: f32,
+        keep_m: f64,
+    ) {
         let (a, b) = (self.frame.in_cells(from), self.frame.in_cells(to));
         let (mut c, mut r) = (a.x.floor() as i64, a.y.floor() as i64);
         let (c1, r1) = (b.x.floor() as i64, b.y.floor() as i64);
@@ -112,12 +141,22 @@ impl LogOddsMapper {
         let mut err = dc + dr;
         let (cols, rows) = (self.frame.cols as i64, self.frame.rows as i64);
         let p = &self.params;
+        // Bresenham visits max(dc, -dr) cells after the first over the line's length.
+        let steps = dc.max(-dr);
+        let length_cells = (b - a).norm();
+        let keep_steps = if length_cells > 0.0 {
+            (keep_m / self.frame.cell_m * steps as f64 / length_cells).floor() as i64
+        } else {
+            0
+        };
+        let mut step = 0i64;
         loop {
             let last = c == c1 && r == r1;
-            if c >= 0 && r >= 0 && c < cols && r < rows {
+            let kept = !last && step >= steps - keep_steps;
+            if c >= 0 && r >= 0 && c < cols && r < rows && !kept {
                 let i = (r * cols + c) as usize;
                 let delta = if last && hit {
-                    p.hit_logodds
+                    p.hit_logodds * hit_weight
                 } else {
                     p.miss_logodds
                 };
@@ -128,6 +167,7 @@ impl LogOddsMapper {
             if last {
                 break;
             }
+            step += 1;
             let e2 = 2 * err;
             if e2 >= dr {
                 err += dr;
@@ -225,5 +265,58 @@ mod tests {
         // crossed are not free yet, so most of the room, not all of it.
         let free = mapper.free_area_m2();
         assert!(free > 30.0 && free < 36.5, "{free} m2 of a 36 m2 room");
+    }
+
+    /// A wall seen head-on from 6.5 to 7.7 m: the A1's range noise there (7 cm) lands returns
+    /// two cells in front of the face's. Without the noise model some of those cells stay
+    /// occupied; with it the beams that pass through clear them, and the face stays.
+    #[test]
+    fn far_returns_do_not_grow_a_wall_into_the_room() {
+        // In the middle of a cell (cells are 5 cm from the map's corner at -24 m).
+        let face_m = 8.025;
+        let world = TestWorld::empty().with_aabb(
+            1,
+            crate::sim::Material::Concrete,
+            [face_m, -3.0, 0.0],
+            [face_m + 0.2, 3.0, 2.0],
+        );
+        // Occupied cells along the wall (41 of them) two cells in front of the face's, and in it.
+        let occupied = |params: MapperParams| {
+            let mut laser = Laser2d::new(Laser2dConfig::default(), 3);
+            let mut mapper = LogOddsMapper::new(Point2::origin(), params);
+            for k in 0..300 {
+                let t = Time::from_secs_f64(k as f64 * 0.1);
+                let x = [0.3, 0.6, 0.9, 1.2, 1.5][k % 5];
+                let scan = laser.scan(&world, t, &|_| Pose3::translation(x, 0.0, 0.3));
+                mapper.insert(&scan, |_| Pose2::translation(x, 0.0));
+            }
+            let grid = mapper.grid(Time::ZERO, "map");
+            let count = |x: f64| {
+                (-20..=20)
+                    .filter(|k| {
+                        grid.cell_at(Point2::new(x, f64::from(*k) * 0.05))
+                            .and_then(|c| grid.get(c))
+                            .is_some_and(|v| v >= 65)
+                    })
+                    .count()
+            };
+            (count(face_m - 0.1), count(face_m))
+        };
+        let (in_front, face) = occupied(MapperParams::default());
+        let (unweighted, unweighted_face) = occupied(MapperParams {
+            range_noise_fraction: 0.0,
+            ..MapperParams::default()
+        });
+        assert_eq!(in_front, 0, "cells two in front of the face occupied");
+        assert!(
+            unweighted >= 3,
+            "unweighted hits leave only {unweighted} in front"
+        );
+        // From this far the face itself is not whole either way; the weighting keeps it.
+        assert!(face >= 33, "only {face} of 41 face cells occupied");
+        assert!(
+            face + 2 >= unweighted_face,
+            "{face} vs {unweighted_face} face cells"
+        );
     }
 }
