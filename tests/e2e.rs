@@ -19,6 +19,7 @@ mod peer_fixtures;
 mod real_recordings;
 mod sim_recording;
 mod slam2d;
+mod ui_floor_plan;
 mod ui_link;
 mod ui_replay;
 mod ui_support;

@@ -54,7 +54,7 @@ fn advance_until(
     assert!(done(h.state()), "not reached in {max_steps} steps: {what}");
 }
 
-fn click_at(h: &mut Harness<'static, WorkstationApp>, pos: Pos2) {
+pub fn click_at(h: &mut Harness<'static, WorkstationApp>, pos: Pos2) {
     h.hover_at(pos);
     h.run_steps(1);
     h.event(egui::Event::PointerButton {

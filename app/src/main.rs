@@ -10,7 +10,6 @@ mod connect_cmd;
 mod dataset_cmd;
 mod eval_cmd;
 mod explore_cmd;
-mod map_picture;
 mod map_png;
 mod robot_cmd;
 mod run_cmd;
@@ -427,7 +426,7 @@ fn main() -> ExitCode {
             max_duration,
             map,
             json,
-        }) => explore_cmd::run(&explore_cmd::ExploreArgs {
+        }) => sitescan_workstation::explore::run(&sitescan_workstation::explore::ExploreArgs {
             sites,
             small,
             max_duration_s: max_duration,

@@ -11,7 +11,6 @@ use std::io::Read;
 use std::path::Path;
 use std::time::Instant;
 
-use crate::map_picture::MapPicture;
 use anyhow::Context;
 use nalgebra::Point2;
 use sitescan_core::io::{CarmenLog, McapWriter, Message, Recording, Role};
@@ -23,6 +22,7 @@ use sitescan_core::slam2d::{
 use sitescan_core::types::{
     LaserScan, OccupancyGrid, Pose2, PoseStamped, pose2_from_pose3, pose3_from_pose2,
 };
+use sitescan_workstation::map_picture::MapPicture;
 
 /// What the CARMEN "corrected" poses are, printed beside every number computed against them.
 pub const CARMEN_REFERENCE: &str = "CARMEN corrected poses: the output of another SLAM system \

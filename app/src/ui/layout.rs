@@ -9,6 +9,7 @@ use egui_tiles::{Container, Linear, LinearDir, Tile, TileId, Tiles, Tree, UiResp
 
 use super::panels::Shared;
 use super::panels::bev::BevPanel;
+use super::panels::floor_plan::FloorPlanPanel;
 use super::panels::log::LogPanel;
 use super::panels::map3d::Map3dPanel;
 use super::panels::plan::PlanPanel;
@@ -20,6 +21,7 @@ use super::view::MissionView;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Pane {
     Map3d,
+    FloorPlan,
     Bev,
     Scaffolds,
     Plan,
@@ -29,8 +31,9 @@ pub enum Pane {
 }
 
 impl Pane {
-    pub const ALL: [Pane; 7] = [
+    pub const ALL: [Pane; 8] = [
         Pane::Map3d,
+        Pane::FloorPlan,
         Pane::Bev,
         Pane::Scaffolds,
         Pane::Plan,
@@ -42,6 +45,7 @@ impl Pane {
     pub fn title(self) -> &'static str {
         match self {
             Pane::Map3d => "3D map",
+            Pane::FloorPlan => "Floor plan & drone",
             Pane::Bev => "BEV & detections",
             Pane::Scaffolds => "Scaffolds",
             Pane::Plan => "Plan",
@@ -57,6 +61,7 @@ impl Pane {
 #[serde(default)]
 pub struct Panels {
     pub map3d: Map3dPanel,
+    pub floor_plan: FloorPlanPanel,
     pub bev: BevPanel,
     pub scaffolds: ScaffoldPanel,
     pub teleop: TeleopPanel,
@@ -85,11 +90,14 @@ fn linear(tiles: &mut Tiles<Pane>, dir: LinearDir, children: &[(TileId, f32)]) -
     tiles.insert_container(Container::Linear(l))
 }
 
-/// The arrangement a first start shows: the 3D map large on the left over the plots and log;
+/// The arrangement a first start shows: the 3D map large on the left (the floor plan in a tab
+/// behind it) over the plots and log;
 /// on the right the BEV beside plan and teleop, over the scaffold table.
 pub fn default_tree() -> Tree<Pane> {
     let mut tiles = Tiles::default();
-    let map = tiles.insert_pane(Pane::Map3d);
+    let map3d = tiles.insert_pane(Pane::Map3d);
+    let floor_plan = tiles.insert_pane(Pane::FloorPlan);
+    let map = tiles.insert_tab_tile(vec![map3d, floor_plan]);
     let plots = tiles.insert_pane(Pane::Plots);
     let log = tiles.insert_pane(Pane::Log);
     let bottom_left = tiles.insert_tab_tile(vec![plots, log]);
@@ -144,6 +152,7 @@ impl egui_tiles::Behavior<Pane> for Behavior<'_> {
             .inner_margin(4.0)
             .show(ui, |ui| match pane {
                 Pane::Map3d => self.panels.map3d.ui(ui, view, shared),
+                Pane::FloorPlan => self.panels.floor_plan.ui(ui),
                 Pane::Bev => self.panels.bev.ui(ui, view, shared),
                 Pane::Scaffolds => self.panels.scaffolds.ui(ui, view, shared),
                 Pane::Plan => self.panels.plan.ui(ui, view, shared),

@@ -6,6 +6,7 @@
 //! through [`MissionView`]; they never talk to the source directly.
 
 pub mod bev;
+pub mod floor_plan;
 pub mod log;
 pub mod map3d;
 pub mod plan;

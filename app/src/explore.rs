@@ -1,0 +1,614 @@
+//! Seed 1's closed loop in the simulator (`sitescan explore` and the workstation's floor plan):
+//! the UGV explores a simulated indoor building on its own, then the drone's path is planned on
+//! the map it made.
+//!
+//! Owns the edge of the loop ([`ExploreSession`]): the building from a seed, the simulator stepped in 0.1 s slices,
+//! scans into the mapper, a planning round of [`Explorer`] every `REPLAN_S` or when a goal is
+//! reached, the goal as waypoints to the base; then the drone's path ([`uav_path`]) from the
+//! start to the farthest place the drone can reach, and the checks against the building's
+//! truth (explored fraction, Hausdorff distance of the map's walls to the true ones, the
+//! drone's clearance to the true obstacles). The algorithms are `sitescan_core::plan`.
+//!
+//! Mapping: no SLAM is wired in yet, so the map is made from the simulator's true poses
+//! (`mapping: "true_pose"` in the output, and `ate_rmse_m` is null). The robot's planner reads
+//! only the map and the pose the mapping uses, never the simulator's world.
+
+use std::collections::VecDeque;
+use std::time::Instant;
+
+use crate::map_picture::MapPicture;
+use anyhow::Context;
+use nalgebra::Point2;
+use rayon::prelude::*;
+use serde::Serialize;
+use sitescan_core::plan::brushfire::{Brushfire, GridFrame, OCCUPIED_PERCENT, Obstacles, is_free};
+use sitescan_core::plan::distance_transform_m;
+use sitescan_core::plan::explore::{
+    Decision, ExploreParams, Explorer, LogOddsMapper, MapperParams,
+};
+use sitescan_core::plan::voronoi::{UavPathParams, uav_path};
+use sitescan_core::sim::{
+    IndoorConfig, IndoorSite, RobotKind, RobotParams, Sequential, SimConfig, SimEvent, Simulation,
+};
+use sitescan_core::types::{OccupancyGrid, Pose2, Pose3, RobotCommand, Time, pose2_from_pose3};
+
+/// A planning round at least this often (simulated seconds): new walls seen on the way
+/// change the best goal.
+const REPLAN_S: f64 = 1.5;
+/// The simulator is stepped this much between looks at its events.
+const SLICE_S: f64 = 0.1;
+/// Explored area is recorded this often.
+const RECORD_S: f64 = 5.0;
+/// Exploration speed. 0.5 m/s: a scan (0.18 s) then spans 9 cm of motion.
+const SPEED_MPS: f64 = 0.5;
+/// The robot stands this long before the first round: about eight scans, so the cells around
+/// it are known free (four passes) rather than uncertain.
+const INITIAL_SCAN_S: f64 = 1.5;
+/// The bar on the Hausdorff distance; walls farther apart than this are marked in the picture.
+pub const WALL_TOLERANCE_M: f64 = 0.10;
+/// Rounds in a row without a cell to stand on before giving up.
+const MAX_STUCK: usize = 5;
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct ExploreArgs {
+    pub sites: std::ops::Range<u64>,
+    pub small: bool,
+    pub max_duration_s: f64,
+    /// Where to draw each site's map (`OUT.png`, or `OUT-SEED.png` for a range of sites).
+    pub map_png: Option<std::path::PathBuf>,
+}
+
+/// Explored area at one time.
+#[derive(Debug, Clone, Serialize)]
+pub struct Sample {
+    pub t_s: f64,
+    pub free_area_m2: f64,
+    pub explored_fraction: f64,
+}
+
+/// One site's run.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExploreReport {
+    pub site: u64,
+    /// `true_pose`: the map is made from the simulator's true poses (no SLAM yet).
+    pub mapping: &'static str,
+    pub explored_fraction: f64,
+    pub hausdorff_m: f64,
+    /// Directed: the farthest map wall cell from a true wall, and the farthest true wall cell
+    /// from the map's walls (walls: occupied cells bordering free space, see `wall_distances`).
+    pub hausdorff_map_to_truth_m: f64,
+    pub hausdorff_truth_to_map_m: f64,
+    /// The same with every occupied map cell, also those inside walls (see `wall_distances`).
+    pub hausdorff_all_occupied_m: f64,
+    /// 95th percentile of both directed distances together.
+    pub wall_distance_p95_m: f64,
+    pub ate_rmse_m: Option<f64>,
+    pub duration_s: f64,
+    pub collisions: u64,
+    pub walked_m: f64,
+    /// `no_reachable_frontier`, `time_limit` or `stuck`.
+    pub stop_reason: &'static str,
+    pub unreachable_frontiers: usize,
+    pub planning_rounds: usize,
+    pub reference_free_area_m2: f64,
+    pub explored_over_time: Vec<Sample>,
+    pub uav_safety_radius_m: f64,
+    pub uav_start: [f64; 2],
+    pub uav_goal: [f64; 2],
+    pub uav_path_m: Option<f64>,
+    pub uav_min_clearance_m: Option<f64>,
+    /// The path's least distance to the building's true obstacles at the laser's height.
+    pub uav_min_true_clearance_m: Option<f64>,
+    pub uav_waypoints: Vec<[f64; 2]>,
+    pub uav_error: Option<String>,
+    pub roadmap_nodes: usize,
+    pub roadmap_edges: usize,
+    pub seconds: f64,
+}
+
+/// Runs every site (in parallel, one per core).
+pub fn run(args: &ExploreArgs) -> anyhow::Result<Vec<ExploreReport>> {
+    let config = if args.small {
+        IndoorConfig::small()
+    } else {
+        IndoorConfig::default()
+    };
+    args.sites
+        .clone()
+        .into_par_iter()
+        .map(|seed| {
+            let picture = args.map_png.as_ref().map(|out| {
+                if args.sites.end - args.sites.start == 1 {
+                    out.clone()
+                } else {
+                    let stem = out.file_stem().unwrap_or_default().to_string_lossy();
+                    out.with_file_name(format!("{stem}-{seed}.png"))
+                }
+            });
+            explore_site(seed, &config, args.max_duration_s, picture.as_deref())
+        })
+        .collect()
+}
+
+fn explore_site(
+    seed: u64,
+    config: &IndoorConfig,
+    max_duration_s: f64,
+    map_png: Option<&std::path::Path>,
+) -> anyhow::Result<ExploreReport> {
+    let indoor = building(seed, config)?;
+    let mut session = ExploreSession::new(&indoor, seed, max_duration_s);
+    while session.advance() {}
+    session.finish(map_png)
+}
+
+/// The building of a seed.
+pub fn building(seed: u64, config: &IndoorConfig) -> anyhow::Result<IndoorSite> {
+    IndoorSite::generate(seed, config)
+        .map_err(anyhow::Error::msg)
+        .with_context(|| format!("indoor site {seed}"))
+}
+
+/// What an exploration in progress looks like: for the floor plan panel.
+#[derive(Debug, Clone)]
+pub struct ExploreView {
+    pub seed: u64,
+    /// Simulated seconds since the start.
+    pub t_s: f64,
+    pub grid: OccupancyGrid,
+    /// Where the robot has been (map frame, one point per 0.1 s).
+    pub walked_in_map: Vec<Point2<f64>>,
+    pub map_from_robot: Pose2,
+    /// Where the robot started (the drone takes off there).
+    pub start_in_map: Point2<f64>,
+    /// The frontier points the explorer keeps, and the one it is driving to.
+    pub frontiers_in_map: Vec<Point2<f64>>,
+    pub goal_frontier_in_map: Option<Point2<f64>>,
+    /// Against the building's truth (the simulator knows it; a real robot would not).
+    pub explored_fraction: f64,
+    pub collisions: u64,
+    /// Why it stopped, once it has.
+    pub stop_reason: Option<&'static str>,
+}
+
+/// One exploration in progress: the simulator on a building, the mapper and the explorer.
+/// [`ExploreSession::advance`] runs one slice of simulated time; [`ExploreSession::finish`]
+/// plans the drone's path and checks the map against the truth.
+pub struct ExploreSession<'a> {
+    seed: u64,
+    sim: Simulation<'a>,
+    body_from_laser: Pose3,
+    start_xy: Point2<f64>,
+    mapper: LogOddsMapper,
+    explorer: Explorer,
+    truth: Truth,
+    poses: VecDeque<(Time, Pose3)>,
+    collisions: u64,
+    goal_frontier: Option<Point2<f64>>,
+    next_plan_s: f64,
+    next_record_s: f64,
+    stuck: usize,
+    samples: Vec<Sample>,
+    walked_in_map: Vec<Point2<f64>>,
+    unreachable_frontiers: usize,
+    stop_reason: Option<&'static str>,
+    max_duration_s: f64,
+    wall_clock: Instant,
+}
+
+impl<'a> ExploreSession<'a> {
+    pub fn new(indoor: &'a IndoorSite, seed: u64, max_duration_s: f64) -> ExploreSession<'a> {
+        let params = RobotParams::ugv();
+        let body_from_laser = params.body_from_lidar;
+        let laser_height_m = params.body_height_m + body_from_laser.translation.z;
+        let sim = Simulation::new(&indoor.site, SimConfig::new(RobotKind::Ugv, seed));
+        let start_xy = Point2::from(indoor.site.start_pose().translation.vector);
+        let mapper = LogOddsMapper::new(start_xy, MapperParams::default());
+        let truth = Truth::new(indoor, mapper.frame(), laser_height_m, start_xy);
+        ExploreSession {
+            seed,
+            sim,
+            body_from_laser,
+            start_xy,
+            mapper,
+            explorer: Explorer::new(ExploreParams::default(), seed),
+            truth,
+            poses: VecDeque::new(),
+            collisions: 0,
+            goal_frontier: None,
+            next_plan_s: INITIAL_SCAN_S,
+            next_record_s: 0.0,
+            stuck: 0,
+            samples: Vec::new(),
+            walked_in_map: vec![start_xy],
+            unreachable_frontiers: 0,
+            stop_reason: None,
+            max_duration_s,
+            wall_clock: Instant::now(),
+        }
+    }
+
+    /// Simulated seconds since the start.
+    pub fn elapsed_s(&self) -> f64 {
+        self.sim.elapsed_s()
+    }
+
+    /// Runs one slice (scans into the map, a planning round when due); false once stopped.
+    pub fn advance(&mut self) -> bool {
+        if self.stop_reason.is_some() {
+            return false;
+        }
+        let mut arrived = false;
+        for event in self.sim.advance(SLICE_S, &Sequential) {
+            match event {
+                SimEvent::Pose {
+                    stamp,
+                    world_from_body,
+                    ..
+                } => self.poses.push_back((stamp, world_from_body)),
+                SimEvent::Scan { scan, .. } => {
+                    let (poses, sim, body_from_laser) =
+                        (&self.poses, &self.sim, self.body_from_laser);
+                    let at = |s: f64| {
+                        let t = scan.stamp + std::time::Duration::from_secs_f64(s.max(0.0));
+                        let body =
+                            nearest_pose(poses, t).unwrap_or_else(|| sim.robot().world_from_body());
+                        pose2_from_pose3(&(body * body_from_laser))
+                    };
+                    self.mapper.insert(&scan, at);
+                }
+                SimEvent::Collision { .. } => self.collisions += 1,
+                SimEvent::CommandDone { .. } => arrived = true,
+                _ => {}
+            }
+        }
+        let here = self.sim.robot().planar_pose().translation.vector;
+        self.walked_in_map.push(Point2::from(here));
+        while self.poses.len() > 400 {
+            self.poses.pop_front();
+        }
+        let t = self.sim.elapsed_s();
+        if t >= self.next_record_s {
+            let grid = self.mapper.grid(self.sim.time(), "map");
+            self.samples.push(Sample {
+                t_s: t,
+                free_area_m2: self.mapper.free_area_m2(),
+                explored_fraction: self.truth.explored_fraction(&grid),
+            });
+            self.next_record_s += RECORD_S;
+        }
+        if t >= self.max_duration_s {
+            return self.stop("time_limit");
+        }
+        if !(arrived || t >= self.next_plan_s) {
+            return true;
+        }
+        if arrived && let Some(f) = self.goal_frontier.take() {
+            self.explorer.reached(f);
+        }
+        self.next_plan_s = t + REPLAN_S;
+        let grid = self.mapper.grid(self.sim.time(), "map");
+        let robot: Pose2 = self.sim.robot().planar_pose();
+        match self.explorer.plan(&grid, &robot) {
+            Decision::Goal(goal) => {
+                self.stuck = 0;
+                self.goal_frontier = Some(goal.frontier_in_map);
+                self.sim.command(&RobotCommand::FollowWaypoints {
+                    waypoints_m: goal.waypoints_in_map,
+                    speed_mps: Some(SPEED_MPS),
+                });
+            }
+            Decision::Done { unreachable } => {
+                self.unreachable_frontiers = unreachable;
+                return self.stop("no_reachable_frontier");
+            }
+            Decision::Stuck => {
+                self.stuck += 1;
+                if self.stuck >= MAX_STUCK {
+                    return self.stop("stuck");
+                }
+            }
+        }
+        true
+    }
+
+    fn stop(&mut self, reason: &'static str) -> bool {
+        self.stop_reason = Some(reason);
+        self.sim.command(&RobotCommand::Stop);
+        false
+    }
+
+    /// The map, the path and the explorer's frontiers as they are now.
+    pub fn view(&self) -> ExploreView {
+        let grid = self.mapper.grid(self.sim.time(), "map");
+        ExploreView {
+            seed: self.seed,
+            t_s: self.sim.elapsed_s(),
+            explored_fraction: self.truth.explored_fraction(&grid),
+            grid,
+            walked_in_map: self.walked_in_map.clone(),
+            map_from_robot: self.sim.robot().planar_pose(),
+            start_in_map: self.start_xy,
+            frontiers_in_map: self.explorer.frontier_points().copied().collect(),
+            goal_frontier_in_map: self.goal_frontier,
+            collisions: self.collisions,
+            stop_reason: self.stop_reason,
+        }
+    }
+
+    /// Stops (if it has not), plans the drone's path from the start to the farthest place it
+    /// can reach, checks the map against the truth and draws the optional picture.
+    pub fn finish(mut self, map_png: Option<&std::path::Path>) -> anyhow::Result<ExploreReport> {
+        if self.stop_reason.is_none() {
+            self.stop("stopped");
+        }
+        let (sim, truth, start_xy) = (&self.sim, &self.truth, self.start_xy);
+        let grid = self.mapper.grid(sim.time(), "map");
+        let explored_fraction = truth.explored_fraction(&grid);
+        let mut samples = std::mem::take(&mut self.samples);
+        samples.push(Sample {
+            t_s: sim.elapsed_s(),
+            free_area_m2: self.mapper.free_area_m2(),
+            explored_fraction,
+        });
+        let walls = truth.wall_distances(&grid);
+        // The drone: from the start to the farthest place it can reach on the map.
+        let uav_params = UavPathParams::default();
+        let bf = Brushfire::of_grid(&grid, Obstacles::OccupiedOrUnknown);
+        let uav_goal =
+            farthest_reachable(&bf, start_xy, uav_params.safety_radius_m).unwrap_or(start_xy);
+        let uav = uav_path(&grid, start_xy, uav_goal, &uav_params);
+        let (uav_path_m, uav_min_clearance_m, uav_true, uav_waypoints, uav_error, nodes, edges) =
+            match &uav {
+                Ok(p) => (
+                    Some(p.length_m),
+                    Some(p.min_clearance_m),
+                    Some(truth.path_clearance_m(&p.waypoints_in_map)),
+                    p.waypoints_in_map.iter().map(|q| [q.x, q.y]).collect(),
+                    None,
+                    p.roadmap.nodes.len(),
+                    p.roadmap.edges.len(),
+                ),
+                Err(e) => (None, None, None, Vec::new(), Some(e.to_string()), 0, 0),
+            };
+        if let Some(out) = map_png {
+            let mut picture = MapPicture::new(&grid)?;
+            picture.polyline(&self.walked_in_map, [40, 90, 220]);
+            if let Ok(p) = &uav {
+                picture.polyline(&p.waypoints_in_map, [20, 170, 60]);
+            }
+            for &i in walls.misplaced_map_walls.iter() {
+                picture.paint(i, [220, 0, 220]);
+            }
+            for &i in walls.missed_true_walls.iter() {
+                picture.paint(i, [230, 40, 30]);
+            }
+            picture.write(out)?;
+        }
+        Ok(ExploreReport {
+            site: self.seed,
+            mapping: "true_pose",
+            explored_fraction,
+            hausdorff_m: walls.map_to_truth_m.max(walls.truth_to_map_m),
+            hausdorff_map_to_truth_m: walls.map_to_truth_m,
+            hausdorff_truth_to_map_m: walls.truth_to_map_m,
+            hausdorff_all_occupied_m: walls.all_occupied_m,
+            wall_distance_p95_m: walls.p95_m,
+            ate_rmse_m: None,
+            duration_s: sim.elapsed_s(),
+            collisions: self.collisions,
+            walked_m: sim.walked_m(),
+            stop_reason: self.stop_reason.unwrap_or("stopped"),
+            unreachable_frontiers: self.unreachable_frontiers,
+            planning_rounds: self.explorer.rounds(),
+            reference_free_area_m2: truth.free_area_m2(),
+            explored_over_time: samples,
+            uav_safety_radius_m: uav_params.safety_radius_m,
+            uav_start: [start_xy.x, start_xy.y],
+            uav_goal: [uav_goal.x, uav_goal.y],
+            uav_path_m,
+            uav_min_clearance_m,
+            uav_min_true_clearance_m: uav_true,
+            uav_waypoints,
+            uav_error,
+            roadmap_nodes: nodes,
+            roadmap_edges: edges,
+            seconds: self.wall_clock.elapsed().as_secs_f64(),
+        })
+    }
+}
+
+/// The buffered pose nearest in time.
+fn nearest_pose(poses: &VecDeque<(Time, Pose3)>, t: Time) -> Option<Pose3> {
+    poses
+        .iter()
+        .min_by_key(|(s, _)| s.ns.abs_diff(t.ns))
+        .map(|(_, p)| *p)
+}
+
+/// The cell farthest (along 8-connected cells with at least `safety_m` of clearance) from `start`.
+fn farthest_reachable(bf: &Brushfire, start: Point2<f64>, safety_m: f64) -> Option<Point2<f64>> {
+    let frame = *bf.frame();
+    let s = frame.cell_of(start)?;
+    let mut dist = vec![f64::INFINITY; frame.len()];
+    let mut open = std::collections::BinaryHeap::new();
+    dist[s] = 0.0;
+    open.push(std::cmp::Reverse((0u64, s)));
+    let mut far = (0.0, s);
+    while let Some(std::cmp::Reverse((k, c))) = open.pop() {
+        if k != dist[c].to_bits() {
+            continue;
+        }
+        if dist[c] > far.0 {
+            far = (dist[c], c);
+        }
+        for (n, len) in frame.neighbours(c) {
+            // A little more than the safety radius, so the goal is not on the edge.
+            if bf.clearance_m(n) < safety_m + 0.1 {
+                continue;
+            }
+            let d = dist[c] + len * frame.cell_m;
+            if d < dist[n] {
+                dist[n] = d;
+                open.push(std::cmp::Reverse((d.to_bits(), n)));
+            }
+        }
+    }
+    Some(frame.center_in_map(far.1))
+}
+
+/// The building's truth on the map's grid.
+struct Truth {
+    frame: GridFrame,
+    /// Free at the laser's height and connected to the start.
+    reference_free: Vec<bool>,
+    /// Obstacle cells beside a reference free cell: the walls the robot can see.
+    reference_walls: Vec<bool>,
+    /// Distance to the nearest true obstacle cell (any), metres.
+    obstacle_distance_m: Vec<f32>,
+    /// Distance to the nearest reference wall cell, metres.
+    wall_distance_m: Vec<f32>,
+}
+
+struct WallDistances {
+    /// Map wall cells farther than `WALL_TOLERANCE_M` from a true wall (cell indices).
+    misplaced_map_walls: Vec<usize>,
+    /// True wall cells farther than `WALL_TOLERANCE_M` from a map wall.
+    missed_true_walls: Vec<usize>,
+    map_to_truth_m: f64,
+    truth_to_map_m: f64,
+    all_occupied_m: f64,
+    p95_m: f64,
+}
+
+impl Truth {
+    fn new(indoor: &IndoorSite, frame: &GridFrame, z_m: f64, start: Point2<f64>) -> Truth {
+        let origin = Point2::from(frame.map_from_grid.translation.vector);
+        let (cols, rows) = (frame.cols, frame.rows);
+        let occupied = indoor.occupied_cells(z_m, origin, frame.cell_m, cols, rows);
+        let mut reference_free = vec![false; cols * rows];
+        if let Some(s) = frame.cell_of(start).filter(|&s| !occupied[s]) {
+            let mut stack = vec![s];
+            reference_free[s] = true;
+            while let Some(i) = stack.pop() {
+                let (c, r) = frame.col_row(i);
+                let next = [
+                    (c + 1 < cols).then(|| i + 1),
+                    (c > 0).then(|| i - 1),
+                    (r + 1 < rows).then(|| i + cols),
+                    (r > 0).then(|| i - cols),
+                ];
+                for j in next.into_iter().flatten() {
+                    if !occupied[j] && !reference_free[j] {
+                        reference_free[j] = true;
+                        stack.push(j);
+                    }
+                }
+            }
+        }
+        let reference_walls: Vec<bool> = (0..cols * rows)
+            .map(|i| occupied[i] && frame.neighbours(i).any(|(j, _)| reference_free[j]))
+            .collect();
+        let obstacle_distance_m = distance_transform_m(cols, rows, frame.cell_m, |i| occupied[i]);
+        let wall_distance_m =
+            distance_transform_m(cols, rows, frame.cell_m, |i| reference_walls[i]);
+        Truth {
+            frame: *frame,
+            reference_free,
+            reference_walls,
+            obstacle_distance_m,
+            wall_distance_m,
+        }
+    }
+
+    fn free_area_m2(&self) -> f64 {
+        self.reference_free.iter().filter(|v| **v).count() as f64 * self.frame.cell_m.powi(2)
+    }
+
+    /// Share of the reference free cells the map holds as known free.
+    fn explored_fraction(&self, grid: &OccupancyGrid) -> f64 {
+        let (mut total, mut known) = (0usize, 0usize);
+        for (i, &f) in self.reference_free.iter().enumerate() {
+            if f {
+                total += 1;
+                known += usize::from(is_free(grid.data[i]));
+            }
+        }
+        if total == 0 {
+            0.0
+        } else {
+            known as f64 / total as f64
+        }
+    }
+
+    /// Hausdorff distance between the map's walls and the reference walls, both as the
+    /// occupied cells that border free space (cell centres; exact Euclidean distance transforms
+    /// instead of a kd-tree). A wall is compared as seen from the room: range noise that lands a
+    /// return behind the wall's face makes occupied cells inside the wall, which the map's own
+    /// free space never borders; `all_occupied_m` keeps them, for comparison.
+    fn wall_distances(&self, grid: &OccupancyGrid) -> WallDistances {
+        let (cols, rows) = (self.frame.cols, self.frame.rows);
+        let occupied: Vec<bool> = grid.data.iter().map(|&v| v >= OCCUPIED_PERCENT).collect();
+        let free: Vec<bool> = grid.data.iter().map(|&v| is_free(v)).collect();
+        let walls: Vec<bool> = (0..cols * rows)
+            .map(|i| occupied[i] && self.frame.neighbours(i).any(|(j, _)| free[j]))
+            .collect();
+        let map_distance = distance_transform_m(cols, rows, self.frame.cell_m, |i| walls[i]);
+        let mut all = Vec::new();
+        let (mut misplaced_map_walls, mut missed_true_walls) = (Vec::new(), Vec::new());
+        let (mut map_to_truth, mut truth_to_map, mut all_occupied) = (0.0f64, 0.0f64, 0.0f64);
+        for i in 0..cols * rows {
+            if occupied[i] {
+                let d = f64::from(self.wall_distance_m[i]);
+                all_occupied = all_occupied.max(d);
+                if walls[i] {
+                    if d > WALL_TOLERANCE_M {
+                        misplaced_map_walls.push(i);
+                    }
+                    map_to_truth = map_to_truth.max(d);
+                    all.push(d);
+                }
+            }
+            if self.reference_walls[i] {
+                let d = f64::from(map_distance[i]);
+                if d > WALL_TOLERANCE_M {
+                    missed_true_walls.push(i);
+                }
+                truth_to_map = truth_to_map.max(d);
+                all.push(d);
+            }
+        }
+        all.sort_by(f64::total_cmp);
+        let p95_m = all
+            .get(all.len() * 95 / 100)
+            .copied()
+            .unwrap_or(f64::INFINITY);
+        WallDistances {
+            misplaced_map_walls,
+            missed_true_walls,
+            map_to_truth_m: map_to_truth,
+            truth_to_map_m: truth_to_map,
+            all_occupied_m: all_occupied.max(truth_to_map),
+            p95_m,
+        }
+    }
+
+    /// The least distance from a polyline to a true obstacle cell, sampled every quarter cell.
+    fn path_clearance_m(&self, points: &[Point2<f64>]) -> f64 {
+        let step = self.frame.cell_m * 0.25;
+        let mut least = f64::INFINITY;
+        for w in points.windows(2) {
+            let n = ((w[1] - w[0]).norm() / step).ceil().max(1.0) as usize;
+            for k in 0..=n {
+                let p = w[0] + (w[1] - w[0]) * (k as f64 / n as f64);
+                let d = self
+                    .frame
+                    .cell_of(p)
+                    .map_or(0.0, |i| f64::from(self.obstacle_distance_m[i]));
+                least = least.min(d);
+            }
+        }
+        least
+    }
+}

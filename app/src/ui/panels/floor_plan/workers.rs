@@ -1,0 +1,146 @@
+//! The floor plan's workers, off the UI thread: the exploration (an [`ExploreSession`] run at
+//! a pace, sending views) and the drone planner (the roadmap of a grid and the path to a goal).
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use nalgebra::Point2;
+use sitescan_core::plan::brushfire::{Brushfire, Obstacles};
+use sitescan_core::plan::voronoi::{Gvd, Roadmap, UavPathParams, uav_path};
+use sitescan_core::sim::IndoorConfig;
+use sitescan_core::types::OccupancyGrid;
+
+use crate::explore::{ExploreSession, ExploreView, building};
+
+/// A view is sent this often (simulated seconds).
+const VIEW_EVERY_S: f64 = 0.5;
+/// Exploration stops after this long, as `sitescan explore` does by default.
+const MAX_DURATION_S: f64 = 1500.0;
+
+/// What the drone planner made of one grid.
+pub struct DronePlan {
+    /// The grid's version it was made on, and the goal it was asked for.
+    pub version: u64,
+    pub goal_in_map: Option<Point2<f64>>,
+    /// The roadmap's edges as polylines (map frame).
+    pub roadmap_in_map: Vec<Vec<Point2<f64>>>,
+    /// The path to the goal with its least clearance, or why there is none.
+    pub path: Option<Result<DronePath, String>>,
+    pub seconds: f64,
+}
+
+pub struct DronePath {
+    pub waypoints_in_map: Vec<Point2<f64>>,
+    pub length_m: f64,
+    pub min_clearance_m: f64,
+}
+
+/// The roadmap of `grid` and, with a goal, the drone's path from `start` (off the UI thread).
+pub fn plan(
+    grid: &OccupancyGrid,
+    start: Point2<f64>,
+    goal: Option<Point2<f64>>,
+    version: u64,
+) -> DronePlan {
+    let clock = Instant::now();
+    let params = UavPathParams::default();
+    let bf = Brushfire::of_grid(grid, Obstacles::OccupiedOrUnknown);
+    let frame = *bf.frame();
+    let polylines = |roadmap: &Roadmap| {
+        roadmap
+            .edges
+            .iter()
+            .map(|e| {
+                let mut pts = vec![roadmap.nodes[e.from].position_in_map];
+                pts.extend(e.cells.iter().map(|&c| frame.center_in_map(c)));
+                pts.push(roadmap.nodes[e.to].position_in_map);
+                pts
+            })
+            .collect::<Vec<_>>()
+    };
+    let (roadmap_in_map, path) = match goal {
+        Some(goal) => match uav_path(grid, start, goal, &params) {
+            Ok(p) => (
+                polylines(&p.roadmap),
+                Some(Ok(DronePath {
+                    waypoints_in_map: p.waypoints_in_map,
+                    length_m: p.length_m,
+                    min_clearance_m: p.min_clearance_m,
+                })),
+            ),
+            Err(e) => {
+                let gvd = Gvd::new(&bf, params.safety_radius_m);
+                (
+                    polylines(&Roadmap::new(&gvd, &bf)),
+                    Some(Err(e.to_string())),
+                )
+            }
+        },
+        None => {
+            let gvd = Gvd::new(&bf, params.safety_radius_m);
+            (polylines(&Roadmap::new(&gvd, &bf)), None)
+        }
+    };
+    DronePlan {
+        version,
+        goal_in_map: goal,
+        roadmap_in_map,
+        path,
+        seconds: clock.elapsed().as_secs_f64(),
+    }
+}
+
+/// The exploration thread: runs the session at the pace asked for and sends a view every
+/// `VIEW_EVERY_S` and at the end; stops when asked or when the panel is gone.
+pub fn explore_worker(
+    seed: u64,
+    small: bool,
+    tx: &std::sync::mpsc::Sender<anyhow::Result<ExploreView>>,
+    stop: &AtomicBool,
+    speed: &AtomicU64,
+) {
+    let config = if small {
+        IndoorConfig::small()
+    } else {
+        IndoorConfig::default()
+    };
+    let indoor = match building(seed, &config) {
+        Ok(b) => b,
+        Err(e) => {
+            let _ = tx.send(Err(e));
+            return;
+        }
+    };
+    let mut session = ExploreSession::new(&indoor, seed, MAX_DURATION_S);
+    let mut clock = Instant::now();
+    let (mut paced_s, mut next_view_s, mut last_pace) = (0.0, 0.0, f64::NAN);
+    loop {
+        if stop.load(Ordering::Relaxed) {
+            return;
+        }
+        let before = session.elapsed_s();
+        let running = session.advance();
+        let t = session.elapsed_s();
+        if t >= next_view_s || !running {
+            next_view_s = t + VIEW_EVERY_S;
+            if tx.send(Ok(session.view())).is_err() {
+                return;
+            }
+        }
+        if !running {
+            return;
+        }
+        // Keep simulated time at `speed` times the wall clock (0: no waiting).
+        let pace = f64::from_bits(speed.load(Ordering::Relaxed));
+        if pace != last_pace {
+            (clock, paced_s, last_pace) = (Instant::now(), 0.0, pace);
+        }
+        if pace > 0.0 {
+            paced_s += (t - before) / pace;
+            let ahead = paced_s - clock.elapsed().as_secs_f64();
+            if ahead > 0.0 {
+                std::thread::sleep(Duration::from_secs_f64(ahead.min(0.5)));
+            }
+        }
+    }
+}

@@ -1,0 +1,104 @@
+//! The floor plan panel as an inspector uses it: the UGV explores a small simulated building
+//! (its own worker thread, as fast as it runs), the map, frontiers and roadmap show, and a click
+//! on the map gives the drone a path that keeps its safety radius.
+
+use std::time::Duration;
+
+use egui_kittest::kittest::Queryable;
+use nalgebra::Point2;
+use sitescan_core::plan::voronoi::UavPathParams;
+
+use crate::ui_support::{harness, wait_for};
+
+#[test]
+fn the_ugv_maps_a_building_and_a_click_gives_the_drone_a_safe_path() {
+    let mut h = harness("simulated demo site (stepped)");
+    h.get_by_label("Floor plan & drone").click();
+    h.run_steps(2);
+    assert!(
+        h.query_by_label_contains("to let the UGV map a simulated building")
+            .is_some(),
+        "the empty panel says what to do"
+    );
+    {
+        let panel = &mut h.state_mut().panels.floor_plan;
+        panel.seed = 1;
+        panel.small = true;
+        panel.speed = 0.0;
+    }
+    h.get_by_label("explore").click();
+    wait_for(
+        &mut h,
+        Duration::from_secs(120),
+        "the exploration ends",
+        |a| {
+            let p = &a.panels.floor_plan;
+            !p.is_exploring() && p.latest.as_ref().is_some_and(|v| v.stop_reason.is_some())
+        },
+    );
+    let view = h.state().panels.floor_plan.latest.clone().expect("a view");
+    assert_eq!(view.stop_reason, Some("no_reachable_frontier"));
+    assert!(view.explored_fraction >= 0.9, "{}", view.explored_fraction);
+    assert_eq!(view.collisions, 0);
+    assert!(
+        h.query_by_label_contains("done: no reachable frontier left")
+            .is_some()
+    );
+
+    // The roadmap of the final map comes by itself.
+    wait_for(&mut h, Duration::from_secs(60), "the roadmap", |a| {
+        let p = &a.panels.floor_plan;
+        p.drone
+            .as_ref()
+            .is_some_and(|d| !d.roadmap_in_map.is_empty())
+            && !p.is_planning()
+    });
+    // The goal: the roadmap point farthest from the start (on the roadmap, so clear enough).
+    let goal = {
+        let d = h.state().panels.floor_plan.drone.as_ref().expect("a plan");
+        d.roadmap_in_map
+            .iter()
+            .flatten()
+            .copied()
+            .max_by(|a, b| {
+                let da = (a - view.start_in_map).norm();
+                let db = (b - view.start_in_map).norm();
+                da.total_cmp(&db)
+            })
+            .expect("roadmap points")
+    };
+    let at = h
+        .state()
+        .panels
+        .floor_plan
+        .screen_of(goal)
+        .expect("the map was drawn");
+    crate::ui_workstation::click_at(&mut h, at);
+    wait_for(&mut h, Duration::from_secs(60), "the drone's path", |a| {
+        let p = &a.panels.floor_plan;
+        p.drone
+            .as_ref()
+            .is_some_and(|d| d.goal_in_map.is_some() && d.path.is_some())
+    });
+    let panel = &h.state().panels.floor_plan;
+    let clicked: Point2<f64> = panel.drone_goal_in_map.expect("the clicked goal");
+    assert!(
+        (clicked - goal).norm() < 0.1,
+        "clicked {clicked} for {goal}"
+    );
+    let path = match panel.drone.as_ref().and_then(|d| d.path.as_ref()) {
+        Some(Ok(p)) => p,
+        other => panic!("no path: {:?}", other.map(|r| r.as_ref().err())),
+    };
+    let safety = UavPathParams::default().safety_radius_m;
+    assert!(path.min_clearance_m >= safety, "{} m", path.min_clearance_m);
+    assert!(path.length_m >= (goal - view.start_in_map).norm() - 0.1);
+    assert!(h.query_by_label_contains("drone path").is_some());
+    h.run_steps(2);
+    let image = h.render().expect("renders");
+    let out = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../target/floor_plan_panel.png"
+    );
+    image.save(out).expect("the picture is written");
+}
