@@ -41,7 +41,8 @@ fn the_ugv_explores_a_small_building_and_the_drone_path_keeps_its_safety_radius(
     ] {
         assert!(r.get(key).is_some(), "key {key} missing: {r}");
     }
-    assert_eq!(r["mapping"], "true_pose", "no SLAM is wired in yet");
+    assert_eq!(r["mapping"], "true_pose");
+    assert!(r["ate_rmse_m"].is_null(), "no SLAM, no trajectory error");
     assert_eq!(r["stop_reason"], "no_reachable_frontier", "{r}");
     assert_eq!(r["collisions"], 0);
     let explored = r["explored_fraction"].as_f64().expect("fraction");
@@ -65,6 +66,43 @@ fn the_ugv_explores_a_small_building_and_the_drone_path_keeps_its_safety_radius(
         .as_f64()
         .expect("f");
     assert!(last > first);
+}
+
+/// With Hector SLAM in the loop the map, the planner and the robot's goals are in the SLAM's
+/// frame; the trajectory error against the simulator's truth is reported.
+#[test]
+fn with_hector_slam_in_the_loop_the_ugv_still_explores_and_reports_its_trajectory_error() {
+    let out = sitescan(&[
+        "explore",
+        "--site",
+        "1",
+        "--small",
+        "--slam",
+        "--max-duration",
+        "400",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(r["mapping"], "hector");
+    assert_eq!(r["stop_reason"], "no_reachable_frontier", "{r}");
+    assert_eq!(r["collisions"], 0);
+    let ate = r["ate_rmse_m"].as_f64().expect("an ATE with SLAM");
+    assert!(ate > 0.0 && ate < 0.15, "ATE {ate} m");
+    let explored = r["explored_fraction"].as_f64().expect("fraction");
+    assert!(explored >= 0.9, "explored {explored}");
+    let hausdorff = r["hausdorff_m"].as_f64().expect("metres");
+    assert!(hausdorff < 0.3, "hausdorff {hausdorff}");
+    let safety = r["uav_safety_radius_m"].as_f64().expect("metres");
+    let true_clearance = r["uav_min_true_clearance_m"].as_f64().expect("metres");
+    assert!(
+        true_clearance >= safety - 0.15,
+        "true clearance {true_clearance}"
+    );
 }
 
 #[test]

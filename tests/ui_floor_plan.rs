@@ -1,5 +1,5 @@
 //! The floor plan panel as an inspector uses it: the UGV explores a small simulated building
-//! (its own worker thread, as fast as it runs), the map, frontiers and roadmap show, and a click
+//! with Hector SLAM (its own worker thread, as fast as it runs), the map, frontiers and roadmap show, and a click
 //! on the map gives the drone a path that keeps its safety radius.
 
 use std::time::Duration;
@@ -24,6 +24,7 @@ fn the_ugv_maps_a_building_and_a_click_gives_the_drone_a_safe_path() {
         let panel = &mut h.state_mut().panels.floor_plan;
         panel.seed = 1;
         panel.small = true;
+        panel.slam = true;
         panel.speed = 0.0;
     }
     h.get_by_label("explore").click();

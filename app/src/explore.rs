@@ -2,16 +2,20 @@
 //! the UGV explores a simulated indoor building on its own, then the drone's path is planned on
 //! the map it made.
 //!
-//! Owns the edge of the loop ([`ExploreSession`]): the building from a seed, the simulator stepped in 0.1 s slices,
-//! scans into the mapper, a planning round of [`Explorer`] every `REPLAN_S` or when a goal is
+//! Owns the edge of the loop ([`ExploreSession`]): the building from a seed, the simulator
+//! stepped in 0.1 s slices, scans into the mapper, a planning round of [`Explorer`] every `REPLAN_S` or when a goal is
 //! reached, the goal as waypoints to the base; then the drone's path ([`uav_path`]) from the
 //! start to the farthest place the drone can reach, and the checks against the building's
 //! truth (explored fraction, Hausdorff distance of the map's walls to the true ones, the
 //! drone's clearance to the true obstacles). The algorithms are `sitescan_core::plan`.
 //!
-//! Mapping: no SLAM is wired in yet, so the map is made from the simulator's true poses
-//! (`mapping: "true_pose"` in the output, and `ate_rmse_m` is null). The robot's planner reads
-//! only the map and the pose the mapping uses, never the simulator's world.
+//! Mapping ([`Mapping`]): from the simulator's true poses (`"true_pose"`, `ate_rmse_m` null), or
+//! with Hector SLAM in the loop (`"hector"`): each scan is matched with the wheel odometry as
+//! the prior, inserted at the SLAM's pose (moved along the odometry within the scan), the
+//! planner runs on that map from the SLAM's pose, and the base follows the goal as the SLAM
+//! sees it. A SLAM map is checked against the truth after the rigid alignment of its trajectory
+//! (the ATE's). The robot's planner reads only the map and the pose the mapping gives, never
+//! the simulator's world.
 
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -21,6 +25,7 @@ use anyhow::Context;
 use nalgebra::Point2;
 use rayon::prelude::*;
 use serde::Serialize;
+use sitescan_core::metrics::trajectory::ate;
 use sitescan_core::plan::brushfire::{Brushfire, GridFrame, OCCUPIED_PERCENT, Obstacles, is_free};
 use sitescan_core::plan::distance_transform_m;
 use sitescan_core::plan::explore::{
@@ -30,7 +35,10 @@ use sitescan_core::plan::voronoi::{UavPathParams, uav_path};
 use sitescan_core::sim::{
     IndoorConfig, IndoorSite, RobotKind, RobotParams, Sequential, SimConfig, SimEvent, Simulation,
 };
-use sitescan_core::types::{OccupancyGrid, Pose2, Pose3, RobotCommand, Time, pose2_from_pose3};
+use sitescan_core::slam2d::{HectorSlam, SlamParams};
+use sitescan_core::types::{
+    LaserScan, OccupancyGrid, Pose2, Pose3, RobotCommand, Time, pose2_from_pose3,
+};
 
 /// A planning round at least this often (simulated seconds): new walls seen on the way
 /// change the best goal.
@@ -57,6 +65,26 @@ pub struct ExploreArgs {
     pub max_duration_s: f64,
     /// Where to draw each site's map (`OUT.png`, or `OUT-SEED.png` for a range of sites).
     pub map_png: Option<std::path::PathBuf>,
+    pub mapping: Mapping,
+}
+
+/// Where the poses the map is made with come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mapping {
+    /// The simulator's true poses: the map measures the laser model and the mapper alone.
+    TruePose,
+    /// Hector SLAM (`core::slam2d::HectorSlam`) on the scans, with the wheel odometry as its
+    /// prior: the map, the planner and the robot's goals live in the SLAM's frame.
+    Hector,
+}
+
+impl Mapping {
+    pub fn name(self) -> &'static str {
+        match self {
+            Mapping::TruePose => "true_pose",
+            Mapping::Hector => "hector",
+        }
+    }
 }
 
 /// Explored area at one time.
@@ -71,7 +99,7 @@ pub struct Sample {
 #[derive(Debug, Clone, Serialize)]
 pub struct ExploreReport {
     pub site: u64,
-    /// `true_pose`: the map is made from the simulator's true poses (no SLAM yet).
+    /// `true_pose` (the simulator's true poses) or `hector` (Hector SLAM in the loop).
     pub mapping: &'static str,
     pub explored_fraction: f64,
     pub hausdorff_m: f64,
@@ -126,7 +154,13 @@ pub fn run(args: &ExploreArgs) -> anyhow::Result<Vec<ExploreReport>> {
                     out.with_file_name(format!("{stem}-{seed}.png"))
                 }
             });
-            explore_site(seed, &config, args.max_duration_s, picture.as_deref())
+            explore_site(
+                seed,
+                &config,
+                args.max_duration_s,
+                args.mapping,
+                picture.as_deref(),
+            )
         })
         .collect()
 }
@@ -135,10 +169,11 @@ fn explore_site(
     seed: u64,
     config: &IndoorConfig,
     max_duration_s: f64,
+    mapping: Mapping,
     map_png: Option<&std::path::Path>,
 ) -> anyhow::Result<ExploreReport> {
     let indoor = building(seed, config)?;
-    let mut session = ExploreSession::new(&indoor, seed, max_duration_s);
+    let mut session = ExploreSession::new(&indoor, seed, max_duration_s, mapping);
     while session.advance() {}
     session.finish(map_png)
 }
@@ -183,7 +218,14 @@ pub struct ExploreSession<'a> {
     mapper: LogOddsMapper,
     explorer: Explorer,
     truth: Truth,
-    poses: VecDeque<(Time, Pose3)>,
+    /// Recent (stamp, true pose, odometry pose) of the body.
+    poses: VecDeque<(Time, Pose3, Pose3)>,
+    mapping: Mapping,
+    slam: Option<HectorSlam>,
+    /// The SLAM's last scan: `map_from_body` and the odometry pose then.
+    last_slam: Option<(Pose2, Pose2)>,
+    /// Per scan: the pose the map used and the true one (for the ATE).
+    trajectory: Vec<(Pose2, Pose2)>,
     collisions: u64,
     goal_frontier: Option<Point2<f64>>,
     next_plan_s: f64,
@@ -198,7 +240,12 @@ pub struct ExploreSession<'a> {
 }
 
 impl<'a> ExploreSession<'a> {
-    pub fn new(indoor: &'a IndoorSite, seed: u64, max_duration_s: f64) -> ExploreSession<'a> {
+    pub fn new(
+        indoor: &'a IndoorSite,
+        seed: u64,
+        max_duration_s: f64,
+        mapping: Mapping,
+    ) -> ExploreSession<'a> {
         let params = RobotParams::ugv();
         let body_from_laser = params.body_from_lidar;
         let laser_height_m = params.body_height_m + body_from_laser.translation.z;
@@ -206,7 +253,16 @@ impl<'a> ExploreSession<'a> {
         let start_xy = Point2::from(indoor.site.start_pose().translation.vector);
         let mapper = LogOddsMapper::new(start_xy, MapperParams::default());
         let truth = Truth::new(indoor, mapper.frame(), laser_height_m, start_xy);
+        let slam = (mapping == Mapping::Hector).then(|| {
+            let mut slam = HectorSlam::new(SlamParams::default());
+            slam.set_robot_from_laser(pose2_from_pose3(&body_from_laser));
+            slam
+        });
         ExploreSession {
+            mapping,
+            slam,
+            last_slam: None,
+            trajectory: Vec::new(),
             seed,
             sim,
             body_from_laser,
@@ -245,25 +301,17 @@ impl<'a> ExploreSession<'a> {
                 SimEvent::Pose {
                     stamp,
                     world_from_body,
-                    ..
-                } => self.poses.push_back((stamp, world_from_body)),
-                SimEvent::Scan { scan, .. } => {
-                    let (poses, sim, body_from_laser) =
-                        (&self.poses, &self.sim, self.body_from_laser);
-                    let at = |s: f64| {
-                        let t = scan.stamp + std::time::Duration::from_secs_f64(s.max(0.0));
-                        let body =
-                            nearest_pose(poses, t).unwrap_or_else(|| sim.robot().world_from_body());
-                        pose2_from_pose3(&(body * body_from_laser))
-                    };
-                    self.mapper.insert(&scan, at);
-                }
+                    odom_from_body,
+                } => self
+                    .poses
+                    .push_back((stamp, world_from_body, odom_from_body)),
+                SimEvent::Scan { scan, .. } => self.insert(&scan),
                 SimEvent::Collision { .. } => self.collisions += 1,
                 SimEvent::CommandDone { .. } => arrived = true,
                 _ => {}
             }
         }
-        let here = self.sim.robot().planar_pose().translation.vector;
+        let here = self.map_from_body().translation.vector;
         self.walked_in_map.push(Point2::from(here));
         while self.poses.len() > 400 {
             self.poses.pop_front();
@@ -289,13 +337,20 @@ impl<'a> ExploreSession<'a> {
         }
         self.next_plan_s = t + REPLAN_S;
         let grid = self.mapper.grid(self.sim.time(), "map");
-        let robot: Pose2 = self.sim.robot().planar_pose();
+        let robot = self.map_from_body();
         match self.explorer.plan(&grid, &robot) {
             Decision::Goal(goal) => {
                 self.stuck = 0;
                 self.goal_frontier = Some(goal.frontier_in_map);
+                // The base tracks the map-frame path with the map's idea of where it is: in
+                // the world that is the path moved by the localisation's error.
+                let world_from_map = self.sim.robot().planar_pose() * robot.inverse();
                 self.sim.command(&RobotCommand::FollowWaypoints {
-                    waypoints_m: goal.waypoints_in_map,
+                    waypoints_m: goal
+                        .waypoints_in_map
+                        .iter()
+                        .map(|p| world_from_map * p)
+                        .collect(),
                     speed_mps: Some(SPEED_MPS),
                 });
             }
@@ -313,6 +368,50 @@ impl<'a> ExploreSession<'a> {
         true
     }
 
+    /// One scan into the map: at the true poses, or at the SLAM's pose of the scan moved along
+    /// the odometry within it (the laser turns for 0.18 s while the robot drives).
+    fn insert(&mut self, scan: &LaserScan) {
+        let body_from_laser = pose2_from_pose3(&self.body_from_laser);
+        let (poses, sim) = (&self.poses, &self.sim);
+        let at = |s: f64| {
+            let t = scan.stamp + std::time::Duration::from_secs_f64(s.max(0.0));
+            nearest_pose(poses, t).unwrap_or_else(|| {
+                let b = sim.robot().world_from_body();
+                (b, b)
+            })
+        };
+        let truth0 = pose2_from_pose3(&at(0.0).0);
+        match &mut self.slam {
+            None => {
+                self.mapper
+                    .insert(scan, |s| pose2_from_pose3(&at(s).0) * body_from_laser);
+                self.trajectory.push((truth0, truth0));
+            }
+            Some(slam) => {
+                let odom0 = pose2_from_pose3(&at(0.0).1);
+                let map_from_body = slam.update(scan, Some(odom0));
+                let odom0_inv = odom0.inverse();
+                self.mapper.insert(scan, |s| {
+                    map_from_body * odom0_inv * pose2_from_pose3(&at(s).1) * body_from_laser
+                });
+                self.last_slam = Some((map_from_body, odom0));
+                self.trajectory.push((map_from_body, truth0));
+            }
+        }
+    }
+
+    /// Where the map thinks the body is now: the true pose, or the SLAM's last pose moved
+    /// along the odometry since.
+    pub fn map_from_body(&self) -> Pose2 {
+        match (self.mapping, self.last_slam, self.poses.back()) {
+            (Mapping::Hector, Some((map_from_body, odom)), Some((_, _, odom_now))) => {
+                map_from_body * odom.inverse() * pose2_from_pose3(odom_now)
+            }
+            (Mapping::Hector, _, _) => Pose2::translation(self.start_xy.x, self.start_xy.y),
+            (Mapping::TruePose, _, _) => self.sim.robot().planar_pose(),
+        }
+    }
+
     fn stop(&mut self, reason: &'static str) -> bool {
         self.stop_reason = Some(reason);
         self.sim.command(&RobotCommand::Stop);
@@ -328,7 +427,7 @@ impl<'a> ExploreSession<'a> {
             explored_fraction: self.truth.explored_fraction(&grid),
             grid,
             walked_in_map: self.walked_in_map.clone(),
-            map_from_robot: self.sim.robot().planar_pose(),
+            map_from_robot: self.map_from_body(),
             start_in_map: self.start_xy,
             frontiers_in_map: self.explorer.frontier_points().copied().collect(),
             goal_frontier_in_map: self.goal_frontier,
@@ -345,14 +444,24 @@ impl<'a> ExploreSession<'a> {
         }
         let (sim, truth, start_xy) = (&self.sim, &self.truth, self.start_xy);
         let grid = self.mapper.grid(sim.time(), "map");
-        let explored_fraction = truth.explored_fraction(&grid);
+        // A SLAM map's frame is its own: it is compared with the truth after the rigid
+        // alignment of its trajectory to the true one (the ATE's), as slam2d compares maps.
+        let (estimate, reference): (Vec<Pose2>, Vec<Pose2>) =
+            self.trajectory.iter().copied().unzip();
+        let alignment = match self.mapping {
+            Mapping::TruePose => None,
+            Mapping::Hector => ate(&estimate, &reference),
+        };
+        let truth_from_map = alignment.map_or_else(Pose2::identity, |a| a.reference_from_estimate);
+        let aligned = resampled(&grid, &truth.frame, &truth_from_map);
+        let explored_fraction = truth.explored_fraction(&aligned);
         let mut samples = std::mem::take(&mut self.samples);
         samples.push(Sample {
             t_s: sim.elapsed_s(),
             free_area_m2: self.mapper.free_area_m2(),
             explored_fraction,
         });
-        let walls = truth.wall_distances(&grid);
+        let walls = truth.wall_distances(&aligned);
         // The drone: from the start to the farthest place it can reach on the map.
         let uav_params = UavPathParams::default();
         let bf = Brushfire::of_grid(&grid, Obstacles::OccupiedOrUnknown);
@@ -364,7 +473,14 @@ impl<'a> ExploreSession<'a> {
                 Ok(p) => (
                     Some(p.length_m),
                     Some(p.min_clearance_m),
-                    Some(truth.path_clearance_m(&p.waypoints_in_map)),
+                    Some(
+                        truth.path_clearance_m(
+                            &p.waypoints_in_map
+                                .iter()
+                                .map(|q| truth_from_map * q)
+                                .collect::<Vec<_>>(),
+                        ),
+                    ),
                     p.waypoints_in_map.iter().map(|q| [q.x, q.y]).collect(),
                     None,
                     p.roadmap.nodes.len(),
@@ -373,10 +489,14 @@ impl<'a> ExploreSession<'a> {
                 Err(e) => (None, None, None, Vec::new(), Some(e.to_string()), 0, 0),
             };
         if let Some(out) = map_png {
-            let mut picture = MapPicture::new(&grid)?;
-            picture.polyline(&self.walked_in_map, [40, 90, 220]);
+            // In the truth's frame, where the marks are.
+            let in_truth = |points: &[Point2<f64>]| -> Vec<Point2<f64>> {
+                points.iter().map(|q| truth_from_map * q).collect()
+            };
+            let mut picture = MapPicture::new(&aligned)?;
+            picture.polyline(&in_truth(&self.walked_in_map), [40, 90, 220]);
             if let Ok(p) = &uav {
-                picture.polyline(&p.waypoints_in_map, [20, 170, 60]);
+                picture.polyline(&in_truth(&p.waypoints_in_map), [20, 170, 60]);
             }
             for &i in walls.misplaced_map_walls.iter() {
                 picture.paint(i, [220, 0, 220]);
@@ -388,14 +508,14 @@ impl<'a> ExploreSession<'a> {
         }
         Ok(ExploreReport {
             site: self.seed,
-            mapping: "true_pose",
+            mapping: self.mapping.name(),
             explored_fraction,
             hausdorff_m: walls.map_to_truth_m.max(walls.truth_to_map_m),
             hausdorff_map_to_truth_m: walls.map_to_truth_m,
             hausdorff_truth_to_map_m: walls.truth_to_map_m,
             hausdorff_all_occupied_m: walls.all_occupied_m,
             wall_distance_p95_m: walls.p95_m,
-            ate_rmse_m: None,
+            ate_rmse_m: alignment.map(|a| a.rmse_m),
             duration_s: sim.elapsed_s(),
             collisions: self.collisions,
             walked_m: sim.walked_m(),
@@ -420,11 +540,26 @@ impl<'a> ExploreSession<'a> {
 }
 
 /// The buffered pose nearest in time.
-fn nearest_pose(poses: &VecDeque<(Time, Pose3)>, t: Time) -> Option<Pose3> {
+fn nearest_pose(poses: &VecDeque<(Time, Pose3, Pose3)>, t: Time) -> Option<(Pose3, Pose3)> {
     poses
         .iter()
-        .min_by_key(|(s, _)| s.ns.abs_diff(t.ns))
-        .map(|(_, p)| *p)
+        .min_by_key(|(s, _, _)| s.ns.abs_diff(t.ns))
+        .map(|(_, world, odom)| (*world, *odom))
+}
+
+/// `grid` seen in the truth's frame: each cell of `frame` takes the value of the grid's cell
+/// under it once moved by `truth_from_map` (nearest cell; unknown outside the grid).
+fn resampled(grid: &OccupancyGrid, frame: &GridFrame, truth_from_map: &Pose2) -> OccupancyGrid {
+    let map_from_truth = truth_from_map.inverse();
+    let mut out = grid.clone();
+    for (i, v) in out.data.iter_mut().enumerate() {
+        let p = map_from_truth * frame.center_in_map(i);
+        *v = grid
+            .cell_at(p)
+            .and_then(|c| grid.get(c))
+            .unwrap_or(OccupancyGrid::UNKNOWN);
+    }
+    out
 }
 
 /// The cell farthest (along 8-connected cells with at least `safety_m` of clearance) from `start`.

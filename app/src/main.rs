@@ -215,6 +215,10 @@ enum Command {
         /// miss the true ones (for a range of sites the seed goes into the name: OUT-SEED.png).
         #[arg(long, value_name = "OUT.png")]
         map: Option<PathBuf>,
+        /// Map with Hector SLAM on the scans (wheel odometry as its prior) instead of the
+        /// simulator's true poses; the planner and the robot's goals then live in its frame.
+        #[arg(long)]
+        slam: bool,
         /// Print JSON (keys documented in the README).
         #[arg(long)]
         json: bool,
@@ -425,12 +429,18 @@ fn main() -> ExitCode {
             small,
             max_duration,
             map,
+            slam,
             json,
         }) => sitescan_workstation::explore::run(&sitescan_workstation::explore::ExploreArgs {
             sites,
             small,
             max_duration_s: max_duration,
             map_png: map,
+            mapping: if slam {
+                sitescan_workstation::explore::Mapping::Hector
+            } else {
+                sitescan_workstation::explore::Mapping::TruePose
+            },
         })
         .and_then(|reports| explore_cmd::print(&reports, json)),
         Some(Command::Robot {

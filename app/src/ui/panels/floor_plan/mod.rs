@@ -17,7 +17,7 @@ use eframe::egui::{self, Color32, Pos2, Rect, RichText, Sense, Stroke, Vec2};
 use nalgebra::Point2;
 use sitescan_core::plan::voronoi::UavPathParams;
 
-use crate::explore::ExploreView;
+use crate::explore::{ExploreView, Mapping};
 
 mod image;
 mod workers;
@@ -50,6 +50,8 @@ pub struct FloorPlanPanel {
     pub seed: u64,
     /// A small building (one or two rooms a side).
     pub small: bool,
+    /// Map with Hector SLAM (else with the simulator's true poses).
+    pub slam: bool,
     /// Simulated over wall-clock time; 0 runs as fast as it can.
     pub speed: f64,
     pub show_frontiers: bool,
@@ -85,6 +87,7 @@ impl Default for FloorPlanPanel {
         Self {
             seed: 0,
             small: false,
+            slam: true,
             speed: 4.0,
             show_frontiers: true,
             show_roadmap: true,
@@ -110,10 +113,15 @@ impl FloorPlanPanel {
         let stop = Arc::new(AtomicBool::new(false));
         let speed = Arc::new(AtomicU64::new(self.speed.to_bits()));
         let (seed, small) = (self.seed, self.small);
+        let mapping = if self.slam {
+            Mapping::Hector
+        } else {
+            Mapping::TruePose
+        };
         let (stop2, speed2) = (stop.clone(), speed.clone());
         let spawned = std::thread::Builder::new()
             .name("floor plan exploration".into())
-            .spawn(move || explore_worker(seed, small, &tx, &stop2, &speed2));
+            .spawn(move || explore_worker(seed, small, mapping, &tx, &stop2, &speed2));
         if let Err(e) = spawned {
             self.error = Some(format!("could not start the exploration: {e}"));
             return;
@@ -255,6 +263,8 @@ impl FloorPlanPanel {
             ui.label("building seed");
             ui.add(egui::DragValue::new(&mut self.seed).range(0..=9999));
             ui.checkbox(&mut self.small, "small");
+            ui.checkbox(&mut self.slam, "Hector SLAM")
+                .on_hover_text("map with the SLAM's poses (off: the simulator's true poses)");
             let label = if self.worker.is_some() {
                 "restart"
             } else {

@@ -10,7 +10,7 @@ use sitescan_core::plan::voronoi::{Gvd, Roadmap, UavPathParams, uav_path};
 use sitescan_core::sim::IndoorConfig;
 use sitescan_core::types::OccupancyGrid;
 
-use crate::explore::{ExploreSession, ExploreView, building};
+use crate::explore::{ExploreSession, ExploreView, Mapping, building};
 
 /// A view is sent this often (simulated seconds).
 const VIEW_EVERY_S: f64 = 0.5;
@@ -95,6 +95,7 @@ pub fn plan(
 pub fn explore_worker(
     seed: u64,
     small: bool,
+    mapping: Mapping,
     tx: &std::sync::mpsc::Sender<anyhow::Result<ExploreView>>,
     stop: &AtomicBool,
     speed: &AtomicU64,
@@ -111,7 +112,7 @@ pub fn explore_worker(
             return;
         }
     };
-    let mut session = ExploreSession::new(&indoor, seed, MAX_DURATION_S);
+    let mut session = ExploreSession::new(&indoor, seed, MAX_DURATION_S, mapping);
     let mut clock = Instant::now();
     let (mut paced_s, mut next_view_s, mut last_pace) = (0.0, 0.0, f64::NAN);
     loop {
