@@ -39,8 +39,11 @@ fn the_ugv_maps_a_building_and_a_click_gives_the_drone_a_safe_path() {
     );
     let view = h.state().panels.floor_plan.latest.clone().expect("a view");
     assert_eq!(view.stop_reason, Some("no_reachable_frontier"));
-    assert!(view.explored_fraction >= 0.9, "{}", view.explored_fraction);
-    assert_eq!(view.collisions, 0);
+    let explored = view
+        .explored_fraction
+        .expect("the simulator knows the truth");
+    assert!(explored >= 0.9, "{explored}");
+    assert_eq!(view.collisions, Some(0));
     assert!(
         h.query_by_label_contains("done: no reachable frontier left")
             .is_some()
@@ -102,4 +105,89 @@ fn the_ugv_maps_a_building_and_a_click_gives_the_drone_a_safe_path() {
         "/../target/floor_plan_panel.png"
     );
     image.save(out).expect("the picture is written");
+}
+
+/// A real map: `sitescan slam2d --out` on the seattle log, opened in the panel. Its poses are
+/// the robot's path, the frontiers are the grid's own, and a click plans the drone's path.
+#[test]
+fn a_slam2d_recording_opens_in_the_floor_plan_and_the_drone_gets_a_path_on_it() {
+    let dir = std::env::temp_dir().join(format!("sitescan-floor-plan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary folder");
+    let mcap = dir.join("seattle.mcap");
+    let log = crate::common::shared_data("carmen/seattle-corrected.log.gz");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sitescan"))
+        .args([
+            "slam2d",
+            &log.to_string_lossy(),
+            "--out",
+            &mcap.to_string_lossy(),
+        ])
+        .output()
+        .expect("sitescan runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let mut h = harness("simulated demo site (stepped)");
+    h.get_by_label("Floor plan & drone").click();
+    h.run_steps(2);
+    h.state_mut().panels.floor_plan.open_map(mcap.clone());
+    wait_for(&mut h, Duration::from_secs(60), "the recorded map", |a| {
+        let p = &a.panels.floor_plan;
+        p.latest.is_some() && !p.is_exploring()
+    });
+    let view = h.state().panels.floor_plan.latest.clone().expect("a view");
+    assert!(view.source.contains("seattle.mcap"), "{}", view.source);
+    assert_eq!(view.walked_in_map.len(), 241, "one pose per scan");
+    assert!(!view.frontiers_in_map.is_empty());
+    assert_eq!(view.explored_fraction, None, "a recording has no truth");
+    assert!(h.query_by_label_contains("recorded map").is_some());
+    wait_for(&mut h, Duration::from_secs(60), "the roadmap", |a| {
+        let p = &a.panels.floor_plan;
+        p.drone
+            .as_ref()
+            .is_some_and(|d| !d.roadmap_in_map.is_empty())
+            && !p.is_planning()
+    });
+    // A roadmap point far from the start: the drone's goal.
+    let goal = {
+        let d = h.state().panels.floor_plan.drone.as_ref().expect("a plan");
+        d.roadmap_in_map
+            .iter()
+            .flatten()
+            .copied()
+            .max_by(|a, b| {
+                let da = (a - view.start_in_map).norm();
+                let db = (b - view.start_in_map).norm();
+                da.total_cmp(&db)
+            })
+            .expect("roadmap points")
+    };
+    let at = h.state().panels.floor_plan.screen_of(goal).expect("drawn");
+    crate::ui_workstation::click_at(&mut h, at);
+    wait_for(&mut h, Duration::from_secs(60), "the drone's path", |a| {
+        let p = &a.panels.floor_plan;
+        p.drone
+            .as_ref()
+            .is_some_and(|d| d.goal_in_map.is_some() && d.path.is_some())
+    });
+    let panel = &h.state().panels.floor_plan;
+    match panel.drone.as_ref().and_then(|d| d.path.as_ref()) {
+        Some(Ok(p)) => {
+            let safety = UavPathParams::default().safety_radius_m;
+            assert!(p.min_clearance_m >= safety, "{} m", p.min_clearance_m);
+            assert!(p.length_m > 5.0, "{} m", p.length_m);
+        }
+        other => panic!("no path: {:?}", other.map(|r| r.as_ref().err())),
+    }
+    h.run_steps(2);
+    let image = h.render().expect("renders");
+    let picture = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../target/floor_plan_seattle.png"
+    );
+    image.save(picture).expect("the picture is written");
+    std::fs::remove_dir_all(&dir).expect("the temporary folder goes");
 }

@@ -188,7 +188,8 @@ pub fn building(seed: u64, config: &IndoorConfig) -> anyhow::Result<IndoorSite> 
 /// What an exploration in progress looks like: for the floor plan panel.
 #[derive(Debug, Clone)]
 pub struct ExploreView {
-    pub seed: u64,
+    /// What the map comes from, in words (the building and the mapping, or a file).
+    pub source: String,
     /// Simulated seconds since the start.
     pub t_s: f64,
     pub grid: OccupancyGrid,
@@ -200,9 +201,9 @@ pub struct ExploreView {
     /// The frontier points the explorer keeps, and the one it is driving to.
     pub frontiers_in_map: Vec<Point2<f64>>,
     pub goal_frontier_in_map: Option<Point2<f64>>,
-    /// Against the building's truth (the simulator knows it; a real robot would not).
-    pub explored_fraction: f64,
-    pub collisions: u64,
+    /// Against the building's truth (the simulator knows it; a recording does not).
+    pub explored_fraction: Option<f64>,
+    pub collisions: Option<u64>,
     /// Why it stopped, once it has.
     pub stop_reason: Option<&'static str>,
 }
@@ -421,17 +422,21 @@ impl<'a> ExploreSession<'a> {
     /// The map, the path and the explorer's frontiers as they are now.
     pub fn view(&self) -> ExploreView {
         let grid = self.mapper.grid(self.sim.time(), "map");
+        let mapping = match self.mapping {
+            Mapping::TruePose => "mapped from the true poses",
+            Mapping::Hector => "Hector SLAM",
+        };
         ExploreView {
-            seed: self.seed,
+            source: format!("simulated building {}, {mapping}", self.seed),
             t_s: self.sim.elapsed_s(),
-            explored_fraction: self.truth.explored_fraction(&grid),
+            explored_fraction: Some(self.truth.explored_fraction(&grid)),
             grid,
             walked_in_map: self.walked_in_map.clone(),
             map_from_robot: self.map_from_body(),
             start_in_map: self.start_xy,
             frontiers_in_map: self.explorer.frontier_points().copied().collect(),
             goal_frontier_in_map: self.goal_frontier,
-            collisions: self.collisions,
+            collisions: Some(self.collisions),
             stop_reason: self.stop_reason,
         }
     }

@@ -23,8 +23,8 @@ mod image;
 mod workers;
 
 use image::{GridGeometry, grid_image};
-pub use workers::{DronePath, DronePlan};
-use workers::{explore_worker, plan};
+pub use workers::{DronePath, DronePlan, RECORDED};
+use workers::{explore_worker, plan, read_map};
 
 /// The roadmap is redrawn at most this often while the map grows (wall-clock seconds).
 const REPLAN_EVERY_S: f64 = 2.0;
@@ -77,6 +77,9 @@ pub struct FloorPlanPanel {
     planning: Option<(Receiver<DronePlan>, Instant)>,
     #[serde(skip)]
     error: Option<String>,
+    /// The file dialog's answer, while it is open.
+    #[serde(skip)]
+    file_pick: Option<Receiver<Option<std::path::PathBuf>>>,
     /// Where the map was drawn last frame (grid geometry, image rectangle): tests click by it.
     #[serde(skip)]
     last_placement: Option<(GridGeometry, Rect)>,
@@ -101,6 +104,7 @@ impl Default for FloorPlanPanel {
             drone: None,
             planning: None,
             error: None,
+            file_pick: None,
             last_placement: None,
         }
     }
@@ -138,6 +142,49 @@ impl FloorPlanPanel {
         self.planning = None;
     }
 
+    /// Shows the last map of a recording (read in a thread of its own); a running exploration
+    /// stops.
+    pub fn open_map(&mut self, path: std::path::PathBuf) {
+        let (tx, rx) = std::sync::mpsc::channel();
+        let spawned = std::thread::Builder::new()
+            .name("floor plan reader".into())
+            .spawn(move || {
+                let _ = tx.send(read_map(&path));
+            });
+        if let Err(e) = spawned {
+            self.error = Some(format!("could not read the map: {e}"));
+            return;
+        }
+        self.worker = Some(ExploreWorker {
+            views: rx,
+            stop: Arc::new(AtomicBool::new(false)),
+            speed: Arc::new(AtomicU64::new(0)),
+        });
+        self.latest = None;
+        self.drone = None;
+        self.drone_goal_in_map = None;
+        self.error = None;
+        self.planning = None;
+    }
+
+    fn pick_map(&mut self) {
+        let (tx, rx) = std::sync::mpsc::channel();
+        let spawned = std::thread::Builder::new()
+            .name("floor plan file dialog".into())
+            .spawn(move || {
+                let picked = rfd::FileDialog::new()
+                    .set_title("Open a recording with a 2D map")
+                    .add_filter("recordings", &["mcap", "bag"])
+                    .add_filter("all files", &["*"])
+                    .pick_file();
+                let _ = tx.send(picked);
+            });
+        match spawned {
+            Ok(_) => self.file_pick = Some(rx),
+            Err(e) => self.error = Some(format!("cannot open the file dialog: {e}")),
+        }
+    }
+
     /// Whether the exploration thread is still sending.
     pub fn is_exploring(&self) -> bool {
         self.worker.is_some()
@@ -162,6 +209,16 @@ impl FloorPlanPanel {
 
     /// Takes what the workers sent.
     fn poll(&mut self) {
+        if let Some(rx) = &self.file_pick {
+            match rx.try_recv() {
+                Ok(Some(path)) => {
+                    self.file_pick = None;
+                    self.open_map(path);
+                }
+                Ok(None) | Err(TryRecvError::Disconnected) => self.file_pick = None,
+                Err(TryRecvError::Empty) => {}
+            }
+        }
         if let Some(worker) = &self.worker {
             loop {
                 match worker.views.try_recv() {
@@ -239,7 +296,7 @@ impl FloorPlanPanel {
                 ui.weak(if self.worker.is_some() {
                     "starting the exploration…"
                 } else {
-                    "press \"explore\" to let the UGV map a simulated building"
+                    "press \"explore\" to let the UGV map a simulated building, or \"open map…\" for a recorded one"
                 })
             });
             return;
@@ -253,7 +310,7 @@ impl FloorPlanPanel {
         }
         self.status_ui(ui);
         self.map_ui(ui);
-        if self.worker.is_some() || self.planning.is_some() {
+        if self.worker.is_some() || self.planning.is_some() || self.file_pick.is_some() {
             ui.ctx().request_repaint_after(Duration::from_millis(100));
         }
     }
@@ -279,6 +336,15 @@ impl FloorPlanPanel {
             }
             if self.worker.is_some() && ui.button("stop").clicked() {
                 self.worker = None;
+            }
+            if ui
+                .button("open map…")
+                .on_hover_text(
+                    "the last 2D map of a recording and its poses (e.g. `sitescan slam2d --out`)",
+                )
+                .clicked()
+            {
+                self.pick_map();
             }
             ui.separator();
             ui.label("pace");
@@ -314,20 +380,24 @@ impl FloorPlanPanel {
                 None if self.worker.is_some() => "exploring".to_string(),
                 None => "stopped".to_string(),
                 Some("no_reachable_frontier") => "done: no reachable frontier left".to_string(),
+                Some(RECORDED) => "recorded map".to_string(),
                 Some(r) => format!("stopped: {r}"),
             };
             ui.label(RichText::new(state).strong());
-            ui.label(format!(
-                "t {:.0} s · explored {:.1} % (vs the building's truth) · {} frontier points",
-                view.t_s,
-                view.explored_fraction * 100.0,
-                view.frontiers_in_map.len()
-            ));
-            let collisions = format!("{} collisions", view.collisions);
-            if view.collisions > 0 {
-                ui.colored_label(Color32::from_rgb(255, 90, 80), collisions);
-            } else {
-                ui.label(collisions);
+            ui.label(&view.source);
+            let mut text = format!("t {:.0} s", view.t_s);
+            if let Some(f) = view.explored_fraction {
+                text += &format!(" · explored {:.1} % (vs the building's truth)", f * 100.0);
+            }
+            text += &format!(" · {} frontier points", view.frontiers_in_map.len());
+            ui.label(text);
+            if let Some(n) = view.collisions {
+                let collisions = format!("{n} collisions");
+                if n > 0 {
+                    ui.colored_label(Color32::from_rgb(255, 90, 80), collisions);
+                } else {
+                    ui.label(collisions);
+                }
             }
         });
         ui.horizontal_wrapped(|ui| {

@@ -1,5 +1,5 @@
 //! The floor plan's workers, off the UI thread: the exploration (an [`ExploreSession`] run at
-//! a pace, sending views) and the drone planner (the roadmap of a grid and the path to a goal).
+//! a pace, sending views), the reader of a recorded map and the drone planner (the roadmap of a grid and the path to a goal).
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
@@ -10,7 +10,15 @@ use sitescan_core::plan::voronoi::{Gvd, Roadmap, UavPathParams, uav_path};
 use sitescan_core::sim::IndoorConfig;
 use sitescan_core::types::OccupancyGrid;
 
+use anyhow::Context;
+use sitescan_core::io::{Message, Recording, Role};
+use sitescan_core::plan::explore::frontier::grid_frontiers;
+use sitescan_core::types::{Pose2, pose2_from_pose3};
+
 use crate::explore::{ExploreSession, ExploreView, Mapping, building};
+
+/// The stop reason of a view read from a recording.
+pub const RECORDED: &str = "recorded";
 
 /// A view is sent this often (simulated seconds).
 const VIEW_EVERY_S: f64 = 0.5;
@@ -144,4 +152,65 @@ pub fn explore_worker(
             }
         }
     }
+}
+
+/// The last occupancy grid of a recording (MCAP or bag; `/map` of `sitescan slam2d --out`)
+/// and the robot's poses on its odometry topic (`/slam_out_pose`), as a view; the frontiers are
+/// the grid's own (free cells beside unknown ones).
+pub fn read_map(path: &std::path::Path) -> anyhow::Result<ExploreView> {
+    let rec = Recording::open(path)?;
+    let map_topic = rec
+        .roles()
+        .topic_for(Role::Map2d)
+        .with_context(|| format!("{} has no OccupancyGrid (map_2d) topic", path.display()))?
+        .to_string();
+    let pose_topic = rec.roles().topic_for(Role::Odometry).map(str::to_string);
+    let mut topics = vec![map_topic.as_str()];
+    topics.extend(pose_topic.as_deref());
+    let (mut grid, mut poses, mut stamps) = (None, Vec::<Pose2>::new(), Vec::new());
+    for raw in rec.raw_messages_on(&topics) {
+        let Some(env) = rec.decode(&raw?)? else {
+            continue;
+        };
+        match env.message {
+            Message::OccupancyGrid(g) => grid = Some(g),
+            Message::Pose(p) => {
+                poses.push(pose2_from_pose3(&p.pose));
+                stamps.push(p.stamp);
+            }
+            Message::Odometry(o) => {
+                poses.push(pose2_from_pose3(&o.frame_from_child));
+                stamps.push(o.stamp);
+            }
+            _ => {}
+        }
+    }
+    let grid = grid.with_context(|| {
+        format!(
+            "{}: no OccupancyGrid message on {map_topic}",
+            path.display()
+        )
+    })?;
+    let at = |p: &Pose2| Point2::from(p.translation.vector);
+    let t_s = match (stamps.first(), stamps.last()) {
+        (Some(a), Some(b)) => (b.as_secs_f64() - a.as_secs_f64()).max(0.0),
+        _ => 0.0,
+    };
+    let name = path.file_name().map_or_else(
+        || path.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    Ok(ExploreView {
+        source: format!("{name}: {map_topic}, {} poses", poses.len()),
+        t_s,
+        frontiers_in_map: grid_frontiers(&grid, 4),
+        grid,
+        walked_in_map: poses.iter().map(at).collect(),
+        map_from_robot: poses.last().copied().unwrap_or_else(Pose2::identity),
+        start_in_map: poses.first().map_or_else(Point2::origin, at),
+        goal_frontier_in_map: None,
+        explored_fraction: None,
+        collisions: None,
+        stop_reason: Some(RECORDED),
+    })
 }
