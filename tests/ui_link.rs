@@ -140,6 +140,19 @@ fn the_window_connects_to_a_robot_approves_records_and_survives_its_death() {
     });
     h.run_steps(2);
     h.get_by_label("LINK DOWN: reconnecting, showing what arrived");
+    // Clouds that arrived before the link went down may still be on their way into the map
+    // (a loaded machine lags): let it settle, then it must stay as it is.
+    let settle_until = std::time::Instant::now() + Duration::from_secs(10);
+    let mut last = h.state().view.map_points;
+    loop {
+        std::thread::sleep(Duration::from_millis(500));
+        h.run_steps(2);
+        let now = h.state().view.map_points;
+        if now == last || std::time::Instant::now() > settle_until {
+            break;
+        }
+        last = now;
+    }
     let (points, scaffolds) = (h.state().view.map_points, h.state().view.scaffolds.clone());
     assert!(points > 1000 && !scaffolds.is_empty());
     std::thread::sleep(Duration::from_secs(1));

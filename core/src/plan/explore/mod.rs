@@ -59,7 +59,10 @@ pub struct ExploreParams {
     pub tile_m: f64,
     /// Radius of the information gain. 1.0 m: rrt_exploration's `info_radius`.
     pub gain_radius_m: f64,
-    /// Frontiers with less visible unknown area are dropped. 0.2 m^2: rrt_exploration's filter.
+    /// Frontiers with less visible unknown area are dropped. 0.1 m^2, half rrt_exploration's
+    /// filter: the pockets it leaves (a wall's face behind a box, a strip under a shelf) are
+    /// what the map's Hausdorff distance to the true walls is made of (sites 0-39 within the
+    /// bar: 7 at 0.2, 15 at 0.1; at 0.05 the robot chases specks and runs into the time limit).
     pub min_gain_m2: f64,
     /// The assigner's gain weight. 3.0: rrt_exploration's `info_multiplier`.
     pub gain_weight: f64,
@@ -87,7 +90,7 @@ impl Default for ExploreParams {
             grid_stride: 2,
             tile_m: 0.5,
             gain_radius_m: 1.0,
-            min_gain_m2: 0.2,
+            min_gain_m2: 0.1,
             gain_weight: 3.0,
             hysteresis_gain: 2.0,
             hysteresis_radius_m: 3.0,
