@@ -9,6 +9,40 @@ use nalgebra::Point2;
 use sitescan_core::plan::voronoi::UavPathParams;
 
 use crate::ui_support::{harness, wait_for};
+use egui_kittest::Harness;
+use sitescan_workstation::ui::WorkstationApp;
+
+/// Waits for the roadmap of the newest map (the panel plans it by itself).
+fn wait_for_roadmap(h: &mut Harness<'static, WorkstationApp>) {
+    wait_for(h, Duration::from_secs(60), "the roadmap", |a| {
+        let p = &a.panels.floor_plan;
+        p.drone
+            .as_ref()
+            .is_some_and(|d| !d.roadmap_in_map.is_empty())
+            && !p.is_planning()
+    });
+}
+
+/// The roadmap point farthest from the start: on the roadmap, so clear enough for a goal.
+fn farthest_roadmap_point(h: &Harness<'static, WorkstationApp>, start: Point2<f64>) -> Point2<f64> {
+    let d = h.state().panels.floor_plan.drone.as_ref().expect("a plan");
+    d.roadmap_in_map
+        .iter()
+        .flatten()
+        .copied()
+        .max_by(|a, b| (a - start).norm().total_cmp(&(b - start).norm()))
+        .expect("roadmap points")
+}
+
+/// Waits for the path to the clicked goal (or why there is none).
+fn wait_for_drone_path(h: &mut Harness<'static, WorkstationApp>) {
+    wait_for(h, Duration::from_secs(60), "the drone's path", |a| {
+        let p = &a.panels.floor_plan;
+        p.drone
+            .as_ref()
+            .is_some_and(|d| d.goal_in_map.is_some() && d.path.is_some())
+    });
+}
 
 #[test]
 fn the_ugv_maps_a_building_and_a_click_gives_the_drone_a_safe_path() {
@@ -50,27 +84,9 @@ fn the_ugv_maps_a_building_and_a_click_gives_the_drone_a_safe_path() {
     );
 
     // The roadmap of the final map comes by itself.
-    wait_for(&mut h, Duration::from_secs(60), "the roadmap", |a| {
-        let p = &a.panels.floor_plan;
-        p.drone
-            .as_ref()
-            .is_some_and(|d| !d.roadmap_in_map.is_empty())
-            && !p.is_planning()
-    });
-    // The goal: the roadmap point farthest from the start (on the roadmap, so clear enough).
-    let goal = {
-        let d = h.state().panels.floor_plan.drone.as_ref().expect("a plan");
-        d.roadmap_in_map
-            .iter()
-            .flatten()
-            .copied()
-            .max_by(|a, b| {
-                let da = (a - view.start_in_map).norm();
-                let db = (b - view.start_in_map).norm();
-                da.total_cmp(&db)
-            })
-            .expect("roadmap points")
-    };
+    wait_for_roadmap(&mut h);
+    // The goal: the roadmap point farthest from the start.
+    let goal = farthest_roadmap_point(&h, view.start_in_map);
     let at = h
         .state()
         .panels
@@ -78,12 +94,7 @@ fn the_ugv_maps_a_building_and_a_click_gives_the_drone_a_safe_path() {
         .screen_of(goal)
         .expect("the map was drawn");
     crate::ui_workstation::click_at(&mut h, at);
-    wait_for(&mut h, Duration::from_secs(60), "the drone's path", |a| {
-        let p = &a.panels.floor_plan;
-        p.drone
-            .as_ref()
-            .is_some_and(|d| d.goal_in_map.is_some() && d.path.is_some())
-    });
+    wait_for_drone_path(&mut h);
     let panel = &h.state().panels.floor_plan;
     let clicked: Point2<f64> = panel.drone_goal_in_map.expect("the clicked goal");
     assert!(
@@ -144,35 +155,12 @@ fn a_slam2d_recording_opens_in_the_floor_plan_and_the_drone_gets_a_path_on_it() 
     assert!(!view.frontiers_in_map.is_empty());
     assert_eq!(view.explored_fraction, None, "a recording has no truth");
     assert!(h.query_by_label_contains("recorded map").is_some());
-    wait_for(&mut h, Duration::from_secs(60), "the roadmap", |a| {
-        let p = &a.panels.floor_plan;
-        p.drone
-            .as_ref()
-            .is_some_and(|d| !d.roadmap_in_map.is_empty())
-            && !p.is_planning()
-    });
+    wait_for_roadmap(&mut h);
     // A roadmap point far from the start: the drone's goal.
-    let goal = {
-        let d = h.state().panels.floor_plan.drone.as_ref().expect("a plan");
-        d.roadmap_in_map
-            .iter()
-            .flatten()
-            .copied()
-            .max_by(|a, b| {
-                let da = (a - view.start_in_map).norm();
-                let db = (b - view.start_in_map).norm();
-                da.total_cmp(&db)
-            })
-            .expect("roadmap points")
-    };
+    let goal = farthest_roadmap_point(&h, view.start_in_map);
     let at = h.state().panels.floor_plan.screen_of(goal).expect("drawn");
     crate::ui_workstation::click_at(&mut h, at);
-    wait_for(&mut h, Duration::from_secs(60), "the drone's path", |a| {
-        let p = &a.panels.floor_plan;
-        p.drone
-            .as_ref()
-            .is_some_and(|d| d.goal_in_map.is_some() && d.path.is_some())
-    });
+    wait_for_drone_path(&mut h);
     let panel = &h.state().panels.floor_plan;
     match panel.drone.as_ref().and_then(|d| d.path.as_ref()) {
         Some(Ok(p)) => {

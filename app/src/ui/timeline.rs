@@ -17,6 +17,24 @@ use super::replay::ReplayStatus;
 /// Playback speeds offered (recorded seconds per second).
 const SPEEDS: [f64; 6] = [0.5, 1.0, 2.0, 5.0, 10.0, 30.0];
 
+/// The system's dialog for a recording (MCAP or bag) on its own thread (it must not hold the
+/// frame); a later frame takes the choice (`None`: cancelled) from the channel.
+pub(crate) fn pick_recording_file(title: &str) -> std::io::Result<mpsc::Receiver<Option<PathBuf>>> {
+    let (tx, rx) = mpsc::channel();
+    let title = title.to_string();
+    std::thread::Builder::new()
+        .name("sitescan file dialog".into())
+        .spawn(move || {
+            let picked = rfd::FileDialog::new()
+                .set_title(title)
+                .add_filter("recordings", &["mcap", "bag"])
+                .add_filter("all files", &["*"])
+                .pick_file();
+            let _ = tx.send(picked);
+        })?;
+    Ok(rx)
+}
+
 impl WorkstationApp {
     /// Drops the current source and opens `path` for review; an error (not a recording, no
     /// clouds or poses in it) goes to the log and the previous view stays.
@@ -44,19 +62,8 @@ impl WorkstationApp {
     /// File > Open recording…: the system's file dialog on its own thread (it must not hold
     /// the frame); the choice is picked up by a later frame.
     pub(super) fn pick_recording(&mut self) {
-        let (tx, rx) = mpsc::channel();
-        let spawned = std::thread::Builder::new()
-            .name("sitescan file dialog".into())
-            .spawn(move || {
-                let picked = rfd::FileDialog::new()
-                    .set_title("Open a recording")
-                    .add_filter("recordings", &["mcap", "bag"])
-                    .add_filter("all files", &["*"])
-                    .pick_file();
-                let _ = tx.send(picked);
-            });
-        match spawned {
-            Ok(_) => self.file_pick = Some(rx),
+        match pick_recording_file("Open a recording") {
+            Ok(rx) => self.file_pick = Some(rx),
             Err(e) => self.open_error = Some(format!("cannot open the file dialog: {e}")),
         }
     }

@@ -8,7 +8,7 @@ use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, Vec2};
 use sitescan_core::bev::{BevGrid, PixelFormat};
 
 use super::map3d::status_word;
-use super::{Shared, status_color};
+use super::{Shared, status_color, zoomed_image_rect};
 use crate::ui::view::{MissionView, footprint_corners};
 
 #[derive(Default, serde::Serialize, serde::Deserialize)]
@@ -107,23 +107,7 @@ impl BevPanel {
         let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
         let grid = bev.grid;
         let aspect = grid.width_px as f32 / grid.height_px.max(1) as f32;
-        let fit = if rect.width() / rect.height().max(1.0) > aspect {
-            Vec2::new(rect.height() * aspect, rect.height())
-        } else {
-            Vec2::new(rect.width(), rect.width() / aspect)
-        };
-        if response.hovered() {
-            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
-            if scroll != 0.0 {
-                self.zoom = (self.zoom * (scroll * 0.004).exp()).clamp(0.5, 40.0);
-            }
-        }
-        if response.dragged_by(egui::PointerButton::Secondary)
-            || response.dragged_by(egui::PointerButton::Primary)
-        {
-            self.offset += response.drag_delta();
-        }
-        let image_rect = Rect::from_center_size(rect.center() + self.offset, fit * self.zoom);
+        let image_rect = zoomed_image_rect(ui, &response, aspect, &mut self.zoom, &mut self.offset);
         let place = Placement { grid, image_rect };
         self.last_placement = Some((grid, image_rect));
         let painter = ui.painter_at(rect);

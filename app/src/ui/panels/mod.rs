@@ -14,7 +14,7 @@ pub mod plots;
 pub mod scaffolds;
 pub mod teleop;
 
-use eframe::egui::Color32;
+use eframe::egui::{self, Color32, Rect, Vec2};
 use sitescan_core::mission::Action;
 use sitescan_core::scaffold::Status;
 
@@ -57,4 +57,32 @@ pub fn status_color(status: Status) -> Color32 {
         Status::Rejected => Color32::from_rgb(150, 150, 150),
         Status::Scanned => Color32::from_rgb(60, 220, 90),
     }
+}
+
+/// Where a picture of `aspect` (width over height) goes in the response's rectangle: fitted,
+/// then zoomed by the scroll wheel over it and moved by dragging (both kept in `zoom` and
+/// `offset`). The BEV and the floor plan share it.
+pub fn zoomed_image_rect(
+    ui: &egui::Ui,
+    response: &egui::Response,
+    aspect: f32,
+    zoom: &mut f32,
+    offset: &mut Vec2,
+) -> Rect {
+    let rect = response.rect;
+    let fit = if rect.width() / rect.height().max(1.0) > aspect {
+        Vec2::new(rect.height() * aspect, rect.height())
+    } else {
+        Vec2::new(rect.width(), rect.width() / aspect)
+    };
+    if response.hovered() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+        if scroll != 0.0 {
+            *zoom = (*zoom * (scroll * 0.004).exp()).clamp(0.5, 40.0);
+        }
+    }
+    if response.dragged() {
+        *offset += response.drag_delta();
+    }
+    Rect::from_center_size(rect.center() + *offset, fit * *zoom)
 }

@@ -17,7 +17,9 @@ use eframe::egui::{self, Color32, Pos2, Rect, RichText, Sense, Stroke, Vec2};
 use nalgebra::Point2;
 use sitescan_core::plan::voronoi::UavPathParams;
 
+use super::zoomed_image_rect;
 use crate::explore::{ExploreView, Mapping};
+use crate::ui::timeline::pick_recording_file;
 
 mod image;
 mod workers;
@@ -168,19 +170,8 @@ impl FloorPlanPanel {
     }
 
     fn pick_map(&mut self) {
-        let (tx, rx) = std::sync::mpsc::channel();
-        let spawned = std::thread::Builder::new()
-            .name("floor plan file dialog".into())
-            .spawn(move || {
-                let picked = rfd::FileDialog::new()
-                    .set_title("Open a recording with a 2D map")
-                    .add_filter("recordings", &["mcap", "bag"])
-                    .add_filter("all files", &["*"])
-                    .pick_file();
-                let _ = tx.send(picked);
-            });
-        match spawned {
-            Ok(_) => self.file_pick = Some(rx),
+        match pick_recording_file("Open a recording with a 2D map") {
+            Ok(rx) => self.file_pick = Some(rx),
             Err(e) => self.error = Some(format!("cannot open the file dialog: {e}")),
         }
     }
@@ -447,21 +438,7 @@ impl FloorPlanPanel {
         let image_size = Vec2::new(geometry.cols as f32, geometry.rows as f32);
         let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
         let aspect = image_size.x / image_size.y.max(1.0);
-        let fit = if rect.width() / rect.height().max(1.0) > aspect {
-            Vec2::new(rect.height() * aspect, rect.height())
-        } else {
-            Vec2::new(rect.width(), rect.width() / aspect)
-        };
-        if response.hovered() {
-            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
-            if scroll != 0.0 {
-                self.zoom = (self.zoom * (scroll * 0.004).exp()).clamp(0.5, 40.0);
-            }
-        }
-        if response.dragged() {
-            self.offset += response.drag_delta();
-        }
-        let image = Rect::from_center_size(rect.center() + self.offset, fit * self.zoom);
+        let image = zoomed_image_rect(ui, &response, aspect, &mut self.zoom, &mut self.offset);
         self.last_placement = Some((geometry, image));
         let to_screen = |p: Point2<f64>| geometry.to_screen(image, p);
         let painter = ui.painter_at(rect);
