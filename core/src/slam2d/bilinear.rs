@@ -8,18 +8,16 @@
 
 use nalgebra::{Point2, Vector2};
 
-use super::grid::LogOddsGrid;
+use super::grid::{LogOddsGrid, floor_to_i64};
 
 /// `M` at a world point and `∇M` in 1/metre. Cells are sampled at their centres: I0 = (x0, y0),
 /// I1 = (x0+1, y0), I2 = (x0, y0+1), I3 = (x0+1, y0+1), with fx, fy the fractions past x0, y0.
 #[inline]
 pub fn value_and_gradient(grid: &LogOddsGrid, point_in_world: Point2<f64>) -> (f64, Vector2<f64>) {
     let g = grid.to_grid(point_in_world);
-    let x0 = g.x.floor();
-    let y0 = g.y.floor();
-    let fx = g.x - x0;
-    let fy = g.y - y0;
-    let (c, r) = (x0 as i64, y0 as i64);
+    let (c, r) = (floor_to_i64(g.x), floor_to_i64(g.y));
+    let fx = g.x - c as f64;
+    let fy = g.y - r as f64;
     let i0 = f64::from(grid.prob(c, r));
     let i1 = f64::from(grid.prob(c + 1, r));
     let i2 = f64::from(grid.prob(c, r + 1));

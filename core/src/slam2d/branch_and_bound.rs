@@ -10,15 +10,18 @@
 
 use nalgebra::{Point2, Vector2};
 
-use super::grid::LogOddsGrid;
+use super::grid::{LogOddsGrid, floor_to_i64};
 use crate::types::Pose2;
 
 /// The max-pooled levels of one grid, probabilities quantised to 0..=255.
 #[derive(Debug, Clone)]
 pub struct PrecomputedGrids {
     cell_m: f64,
-    /// World position of the corner of base cell (0, 0).
+    /// World position of the corner of the source grid's cell (0, 0).
     origin_m: Vector2<f64>,
+    /// The source grid's cell of base cell (0, 0): the levels hold only the box of observed
+    /// cells (everything else scores 0 anyway).
+    crop: [i64; 2],
     width: i64,
     height: i64,
     /// Cells of padding below and left of the grid: `2^depth - 1`, what the coarsest level
@@ -39,47 +42,41 @@ pub struct Found {
 impl PrecomputedGrids {
     /// `depth` levels above the grid itself (blocks of up to `2^depth` cells).
     pub fn new(grid: &LogOddsGrid, depth: usize) -> Self {
-        let (width, height) = (grid.width() as i64, grid.height() as i64);
+        let (crop, width, height) = match grid.observed_box() {
+            Some((lo, hi)) => (lo, hi[0] - lo[0] + 1, hi[1] - lo[1] + 1),
+            None => ([0, 0], 0, 0),
+        };
         let pad = (1i64 << depth) - 1;
         let stride = width + pad;
         let rows = height + pad;
         let mut base = vec![0u8; (stride * rows) as usize];
         for r in 0..height {
             let row = ((r + pad) * stride + pad) as usize;
-            for c in 0..width {
-                if grid.is_observed(c, r) {
-                    base[row + c as usize] = (grid.prob(c, r) * 255.0).round() as u8;
-                }
+            let out = &mut base[row..row + width as usize];
+            let source = grid
+                .observed_prob_row((r + crop[1]) as usize)
+                .skip(crop[0] as usize);
+            for (cell, p) in out.iter_mut().zip(source) {
+                *cell = quantised(p);
             }
         }
-        let mut levels = vec![base];
+        let mut levels = Vec::with_capacity(depth + 1);
+        levels.push(base);
         for k in 1..=depth {
             // Level k at c = max of level k-1 at c and c + half, in x and then in y; cells past
             // the grid are 0, so a shift past the raster's end keeps the cell itself.
             let half = 1usize << (k - 1);
-            let prev = &levels[k - 1];
-            let mut in_x = prev.clone();
-            for row in in_x.chunks_exact_mut(stride as usize) {
-                let n = row.len();
-                if half < n {
-                    for i in 0..n - half {
-                        row[i] = row[i].max(row[i + half]);
-                    }
-                }
+            let mut level = levels[k - 1].clone();
+            for row in level.chunks_exact_mut(stride as usize) {
+                max_with_shifted(row, half);
             }
-            let mut level = in_x.clone();
-            let shift = half * stride as usize;
-            if shift < level.len() {
-                let n = level.len() - shift;
-                for (out, below) in level[..n].iter_mut().zip(&in_x[shift..]) {
-                    *out = (*out).max(*below);
-                }
-            }
+            max_with_shifted(&mut level, half * stride as usize);
             levels.push(level);
         }
         Self {
             cell_m: grid.cell_m(),
             origin_m: grid.origin_m(),
+            crop,
             width,
             height,
             pad,
@@ -100,9 +97,51 @@ impl PrecomputedGrids {
         u32::from(self.levels[level][((r + self.pad) * self.stride + c + self.pad) as usize])
     }
 
-    fn cell_of(&self, p: Point2<f64>) -> [i64; 2] {
-        let g = (p.coords - self.origin_m) / self.cell_m;
-        [g.x.floor() as i64, g.y.floor() as i64]
+    /// A scan's cells for a search that shifts them by at most `shifts` cells in x and y:
+    /// those on the padded raster at every shift go in by their place on it, those off it at
+    /// every shift (they score 0) are left out, and the rest are kept to be tested per shift.
+    fn turned_scan(
+        &self,
+        cells: impl ExactSizeIterator<Item = [i64; 2]>,
+        shifts: i64,
+    ) -> TurnedScan {
+        let mut scan = TurnedScan {
+            offsets: Vec::with_capacity(cells.len()),
+            border: Vec::new(),
+        };
+        let (lo, hi) = (-self.pad, [self.width, self.height]);
+        for [c, r] in cells {
+            let inside =
+                c - shifts >= lo && r - shifts >= lo && c + shifts < hi[0] && r + shifts < hi[1];
+            let outside =
+                c + shifts < lo || r + shifts < lo || c - shifts >= hi[0] || r - shifts >= hi[1];
+            if inside {
+                scan.offsets
+                    .push((r + self.pad) * self.stride + c + self.pad);
+            } else if !outside {
+                scan.border.push([c, r]);
+            }
+        }
+        scan
+    }
+
+    /// The sum of level `level` over the scan's cells shifted by `(dx, dy)`, at most the
+    /// scan's `shifts` in each.
+    #[inline]
+    fn score(&self, level: usize, scan: &TurnedScan, dx: i64, dy: i64) -> u32 {
+        let cells = &self.levels[level];
+        let shift = dy * self.stride + dx;
+        let inside: u32 = scan
+            .offsets
+            .iter()
+            .map(|&o| u32::from(cells[(o + shift) as usize]))
+            .sum();
+        let border: u32 = scan
+            .border
+            .iter()
+            .map(|[c, r]| self.value(level, c + dx, r + dy))
+            .sum();
+        inside + border
     }
 
     /// The best pose within `window_m` (x and y) and `window_rad` (yaw) of `centre` whose score
@@ -115,6 +154,28 @@ impl PrecomputedGrids {
         window_m: f64,
         window_rad: f64,
         min_score: f64,
+    ) -> Option<Found> {
+        self.search_from(
+            points_in_robot,
+            centre,
+            window_m,
+            window_rad,
+            min_score,
+            None,
+        )
+    }
+
+    /// [`Self::search`] that starts from the window's pose nearest `incumbent` (a prediction) as
+    /// the best so far: the same optimum (but for ties, which the incumbent keeps), with every
+    /// branch that cannot beat the prediction pruned from the start.
+    pub fn search_from(
+        &self,
+        points_in_robot: &[Point2<f64>],
+        centre: &Pose2,
+        window_m: f64,
+        window_rad: f64,
+        min_score: f64,
+        incumbent: Option<&Pose2>,
     ) -> Option<Found> {
         if points_in_robot.is_empty() {
             return None;
@@ -131,25 +192,28 @@ impl PrecomputedGrids {
         let shifts = (window_m / self.cell_m).ceil() as i64;
         let depth = self.depth();
         let block = 1i64 << depth;
-        // Each yaw's endpoints as base cells, with the window's centre at offset 0.
-        let scans: Vec<Vec<[i64; 2]>> = (-yaw_steps..=yaw_steps)
+        // Each yaw's endpoints as base cells, with the window's centre at offset 0: the points
+        // in cell units, turned and moved to the raster's corner, then floored.
+        let in_cells: Vec<Vector2<f64>> = points_in_robot
+            .iter()
+            .map(|p| p.coords / self.cell_m)
+            .collect();
+        let corner = Vector2::new(self.crop[0] as f64, self.crop[1] as f64);
+        let to_centre = (centre.translation.vector - self.origin_m) / self.cell_m - corner;
+        let scans: Vec<TurnedScan> = (-yaw_steps..=yaw_steps)
             .map(|k| {
-                let turned = Pose2::new(
-                    centre.translation.vector,
-                    centre.rotation.angle() + k as f64 * yaw_step,
-                );
-                points_in_robot
-                    .iter()
-                    .map(|p| self.cell_of(turned * p))
-                    .collect()
+                let (im, re) = (centre.rotation.angle() + k as f64 * yaw_step).sin_cos();
+                let cells = in_cells.iter().map(|q| {
+                    let x = re * q.x - im * q.y + to_centre.x;
+                    let y = im * q.x + re * q.y + to_centre.y;
+                    [floor_to_i64(x), floor_to_i64(y)]
+                });
+                self.turned_scan(cells, shifts)
             })
             .collect();
         let threshold = (min_score * n * 255.0).ceil() as u32;
         let score = |level: usize, yaw: usize, dx: i64, dy: i64| -> u32 {
-            scans[yaw]
-                .iter()
-                .map(|[c, r]| self.value(level, c + dx, r + dy))
-                .sum()
+            self.score(level, &scans[yaw], dx, dy)
         };
         let mut roots: Vec<Candidate> = Vec::new();
         for yaw in 0..scans.len() {
@@ -173,7 +237,24 @@ impl PrecomputedGrids {
             }
         }
         roots.sort_by_key(|c| std::cmp::Reverse(c.score));
-        let mut best: Option<Candidate> = None;
+        let mut best: Option<Candidate> = incumbent.and_then(|pose| {
+            let turn = pose.rotation.angle() - centre.rotation.angle();
+            let turn = (turn + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            let k = ((turn / yaw_step).round() as i64).clamp(-yaw_steps, yaw_steps);
+            let d = (pose.translation.vector - centre.translation.vector) / self.cell_m;
+            let dx = (d.x.round() as i64).clamp(-shifts, shifts);
+            let dy = (d.y.round() as i64).clamp(-shifts, shifts);
+            let yaw = (k + yaw_steps) as usize;
+            let s = score(0, yaw, dx, dy);
+            (s >= threshold).then_some(Candidate {
+                level: 0,
+                yaw,
+                dx,
+                dy,
+                score: s,
+            })
+        });
         let mut stack: Vec<Candidate> = Vec::new();
         for root in roots {
             if best.is_some_and(|b| root.score <= b.score) {
@@ -221,6 +302,38 @@ impl PrecomputedGrids {
             score: f64::from(b.score) / (255.0 * n),
         })
     }
+}
+
+/// `(p * 255).round()` as a byte for `p` in 0..=1, without libm's `roundf`.
+#[inline]
+fn quantised(p: f32) -> u8 {
+    let x = (p * 255.0).clamp(0.0, 255.0);
+    let whole = x as u8;
+    whole + u8::from(x - f32::from(whole) >= 0.5)
+}
+
+/// `v[i] = max(v[i], v[i + shift])` for every `i` that has a `v[i + shift]`, each reading the
+/// old value (blocks of `shift` cells, each from the unchanged block after it).
+fn max_with_shifted(v: &mut [u8], shift: usize) {
+    if shift == 0 {
+        return;
+    }
+    let mut start = 0;
+    while start + shift < v.len() {
+        let (block, rest) = v[start..].split_at_mut(shift);
+        for (a, b) in block.iter_mut().zip(rest.iter()) {
+            *a = (*a).max(*b);
+        }
+        start += shift;
+    }
+}
+
+/// One yaw's endpoints as base cells (see [`PrecomputedGrids::turned_scan`]).
+struct TurnedScan {
+    /// The raster index of each cell that stays on the raster at every shift.
+    offsets: Vec<i64>,
+    /// The cells that are on it at some shifts only.
+    border: Vec<[i64; 2]>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -280,6 +393,27 @@ mod tests {
             .search(&in_robot, &guess, 1.2, 0.4, 0.3)
             .expect("a match");
         assert!((exhaustive.score - found.score).abs() < 1e-9);
+    }
+
+    #[test]
+    fn quantised_rounds_like_round() {
+        for i in 0..=100_000 {
+            let p = i as f32 / 100_000.0;
+            assert_eq!(quantised(p), (p * 255.0).round() as u8, "{p}");
+        }
+    }
+
+    #[test]
+    fn shifted_max_reads_the_old_values() {
+        for shift in [1, 2, 3, 7] {
+            let old: Vec<u8> = (0..23u8).map(|i| i.wrapping_mul(37) % 11).collect();
+            let mut v = old.clone();
+            max_with_shifted(&mut v, shift);
+            for i in 0..old.len() {
+                let expected = old.get(i + shift).map_or(old[i], |&b| old[i].max(b));
+                assert_eq!(v[i], expected, "shift {shift}, cell {i}");
+            }
+        }
     }
 
     #[test]

@@ -15,7 +15,7 @@
 //! at their optimised poses lets a corrected part of the map close the next loop. The map it
 //! publishes is rebuilt from the optimised poses. No wall clock, no threads.
 
-use nalgebra::{Matrix3, Point2};
+use nalgebra::{Matrix3, Point2, Vector2};
 
 use super::StampedPose2;
 use super::branch_and_bound::PrecomputedGrids;
@@ -38,6 +38,9 @@ const OPTIMIZE_EVERY: usize = 30;
 const LOOP_SEARCH_POINTS: usize = 180;
 /// Levels of the loop search's precomputed grids: blocks of up to 32 cells (3.2 m at 0.1 m).
 const BRANCH_AND_BOUND_DEPTH: usize = 5;
+/// How far the robot is expected to move from a submap's first scan while the submap takes
+/// scans (`2 * submap_scans` map updates of 0.4-1 m each, not in a straight line).
+const SUBMAP_TRAVEL_M: f64 = 10.0;
 /// The weakest information a match can give, per direction (1 m, 1 m, 0.3 rad): a scan that saw
 /// no structure still ties its node to the previous one loosely.
 const INFORMATION_FLOOR: [f64; 3] = [1.0, 1.0, 10.0];
@@ -225,17 +228,19 @@ impl GraphSlam {
             .active
             .last()
             .is_none_or(|&s| self.submaps[s].scans >= half);
-        if needs_new {
-            self.submaps.push(Submap {
-                map: MultiResolutionMap::new(self.params.resolution_m, self.params.levels),
-                scans: 0,
-            });
-            self.active.push(self.submaps.len() - 1);
-        }
         let node = &mut self.nodes[index];
         node.inserted = true;
         let pose = node.frontend_from_robot;
         let (sensor, endpoints) = in_world(&node.points, &pose, &self.robot_from_laser);
+        if needs_new {
+            // Sized once for what the submap's scans can reach, so that it never grows (each
+            // growth copied the whole grid); cells never seen stay untouched zeroed memory.
+            let reach = Vector2::repeat(f64::from(self.params.max_range_m) + SUBMAP_TRAVEL_M);
+            let mut map = MultiResolutionMap::new(self.params.resolution_m, self.params.levels);
+            map.ensure_covers(sensor - reach, sensor + reach);
+            self.submaps.push(Submap { map, scans: 0 });
+            self.active.push(self.submaps.len() - 1);
+        }
         for &s in &self.active {
             let submap = &mut self.submaps[s];
             submap.map.integrate(
@@ -295,19 +300,10 @@ impl GraphSlam {
                 )
             })
             .collect();
-        let mut map = MultiResolutionMap::new(self.params.resolution_m, 2);
-        let all = drawn.iter().flat_map(|(s, e)| std::iter::once(s).chain(e));
-        let (lo_m, hi_m) = all.fold(
-            (
-                Point2::new(f64::MAX, f64::MAX),
-                Point2::new(f64::MIN, f64::MIN),
-            ),
-            |(lo, hi), p| (lo.inf(p), hi.sup(p)),
-        );
-        if lo_m.x > hi_m.x {
+        let Some((lo_m, hi_m)) = bounds(&drawn) else {
             return false;
-        }
-        map.ensure_covers(lo_m, hi_m);
+        };
+        let mut map = MultiResolutionMap::covering(self.params.resolution_m, 2, lo_m, hi_m);
         for (sensor, endpoints) in &drawn {
             map.integrate(
                 *sensor,
@@ -397,15 +393,22 @@ impl GraphSlam {
 
     /// The map of every inserted scan at its optimised pose (finest level only).
     pub fn map(&self) -> MultiResolutionMap {
-        let mut map = MultiResolutionMap::new(self.params.resolution_m, 1);
-        for (node, pose) in self.nodes.iter().zip(self.graph.nodes()) {
-            if !node.inserted {
-                continue;
-            }
-            let (sensor, endpoints) = in_world(&node.points, pose, &self.robot_from_laser);
+        let drawn: Vec<(Point2<f64>, Vec<Point2<f64>>)> = self
+            .nodes
+            .iter()
+            .zip(self.graph.nodes())
+            .filter(|(node, _)| node.inserted)
+            .map(|(node, pose)| in_world(&node.points, pose, &self.robot_from_laser))
+            .collect();
+        let Some((lo, hi)) = bounds(&drawn) else {
+            return MultiResolutionMap::new(self.params.resolution_m, 1);
+        };
+        // Sized once for every scan, so that drawing them never grows (copies) the grid.
+        let mut map = MultiResolutionMap::covering(self.params.resolution_m, 1, lo, hi);
+        for (sensor, endpoints) in &drawn {
             map.integrate(
-                sensor,
-                &endpoints,
+                *sensor,
+                endpoints,
                 self.params.log_odds_hit,
                 self.params.log_odds_free,
             );
@@ -418,4 +421,17 @@ impl GraphSlam {
         let stamp = self.nodes.last().map_or(Time::ZERO, |n| n.stamp);
         self.map().occupancy_grid("map", stamp)
     }
+}
+
+/// The box of every sensor position and endpoint of the scans, or `None` without any.
+fn bounds(drawn: &[(Point2<f64>, Vec<Point2<f64>>)]) -> Option<(Point2<f64>, Point2<f64>)> {
+    let all = drawn.iter().flat_map(|(s, e)| std::iter::once(s).chain(e));
+    let (lo, hi) = all.fold(
+        (
+            Point2::new(f64::MAX, f64::MAX),
+            Point2::new(f64::MIN, f64::MIN),
+        ),
+        |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+    );
+    (lo.x <= hi.x).then_some((lo, hi))
 }

@@ -13,6 +13,43 @@ const GROW_CELLS: i64 = 128;
 /// Log-odds are clamped to this magnitude so that a cell seen wrong for a while can recover.
 const LOG_ODDS_LIMIT: f32 = 8.0;
 
+/// `x.floor() as i64`, without the call into libm that `floor` is on x86-64's baseline (no
+/// SSE4.1): exact for every `f64`, saturating like `as` (NaN gives 0).
+#[inline]
+pub fn floor_to_i64(x: f64) -> i64 {
+    let toward_zero = x as i64;
+    toward_zero.saturating_sub(i64::from((toward_zero as f64) > x))
+}
+
+/// The bits a cell of probability `p` stores: zero for 0.5, and exactly reversible.
+#[inline]
+fn encode_prob(p: f32) -> u32 {
+    p.to_bits() ^ 0.5f32.to_bits()
+}
+
+#[inline]
+fn decode_prob(bits: u32) -> f32 {
+    f32::from_bits(bits ^ 0.5f32.to_bits())
+}
+
+/// The words of a cell (see [`LogOddsGrid`]'s `cells`).
+const LOG_ODDS: usize = 0;
+const PROB: usize = 1;
+const STAMP: usize = 2;
+
+/// Adds `delta` to a cell's log-odds (clamped), updates its `M` and marks it changed by update
+/// `stamp`. A cell already at the limit keeps its probability: no `exp` for it.
+#[inline]
+fn add_to_cell(cell: &mut [u32; 3], delta: f32, stamp: u32) {
+    let old = f32::from_bits(cell[LOG_ODDS]);
+    let l = (old + delta).clamp(-LOG_ODDS_LIMIT, LOG_ODDS_LIMIT);
+    if l != old || cell[STAMP] == 0 {
+        cell[LOG_ODDS] = l.to_bits();
+        cell[PROB] = encode_prob(1.0 - 1.0 / (1.0 + l.exp()));
+    }
+    cell[STAMP] = stamp;
+}
+
 /// A dense occupancy grid in log-odds, axis-aligned with the world frame.
 #[derive(Debug, Clone)]
 pub struct LogOddsGrid {
@@ -21,11 +58,19 @@ pub struct LogOddsGrid {
     origin_cell: [i64; 2],
     width: usize,
     height: usize,
-    log_odds: Vec<f32>,
-    /// `M`: occupancy probability, 0.5 where nothing is known.
-    prob: Vec<f32>,
-    /// The map update (1-based) that last changed the cell; 0 = never observed.
-    stamp: Vec<u32>,
+    /// Each cell's three words, together so that a ray's update touches one cache line:
+    /// - its log-odds (f32 bits),
+    /// - `M`, its occupancy probability, 0.5 where nothing is known, stored as its bits XOR
+    ///   those of 0.5 ([`encode_prob`]),
+    /// - the map update (1-based) that last changed it; 0 = never observed.
+    ///
+    /// An unknown cell is all zero bits, so a new or grown grid is zeroed memory, which the
+    /// allocator can hand out untouched: cells the robot never sees cost no page.
+    cells: Vec<[u32; 3]>,
+    /// A box (columns, then rows, inclusive) that holds every observed cell; empty when
+    /// `lo > hi`.
+    observed_lo: [i64; 2],
+    observed_hi: [i64; 2],
 }
 
 impl LogOddsGrid {
@@ -36,10 +81,25 @@ impl LogOddsGrid {
             origin_cell: [0, 0],
             width: 0,
             height: 0,
-            log_odds: Vec::new(),
-            prob: Vec::new(),
-            stamp: Vec::new(),
+            cells: Vec::new(),
+            observed_lo: [i64::MAX, i64::MAX],
+            observed_hi: [i64::MIN, i64::MIN],
         }
+    }
+
+    /// An unknown grid of exactly the cells that hold the world box (no room to grow into),
+    /// for a map whose extent is known before it is drawn.
+    pub fn covering(cell_m: f64, min_in_world: Point2<f64>, max_in_world: Point2<f64>) -> Self {
+        let mut grid = Self::new(cell_m);
+        let lo = grid.cell_of(min_in_world);
+        let hi = grid.cell_of(max_in_world);
+        let width = (hi[0] - lo[0] + 1).max(0) as usize;
+        let height = (hi[1] - lo[1] + 1).max(0) as usize;
+        grid.origin_cell = lo;
+        grid.width = width;
+        grid.height = height;
+        grid.cells = vec![[0; 3]; width * height];
+        grid
     }
 
     pub fn cell_m(&self) -> f64 {
@@ -70,7 +130,7 @@ impl LogOddsGrid {
     /// The cell (column, row) containing a world point; it may lie outside the grid.
     pub fn cell_of(&self, point_in_world: Point2<f64>) -> [i64; 2] {
         let g = (point_in_world.coords - self.origin_m()) / self.cell_m;
-        [g.x.floor() as i64, g.y.floor() as i64]
+        [floor_to_i64(g.x), floor_to_i64(g.y)]
     }
 
     fn index(&self, col: i64, row: i64) -> Option<usize> {
@@ -81,17 +141,51 @@ impl LogOddsGrid {
     /// `M` of a cell: its occupancy probability, 0.5 outside the grid or where unobserved.
     #[inline]
     pub fn prob(&self, col: i64, row: i64) -> f32 {
-        self.index(col, row).map_or(0.5, |i| self.prob[i])
+        self.index(col, row)
+            .map_or(0.5, |i| decode_prob(self.cells[i][PROB]))
+    }
+
+    /// Row `row`'s `M` with unobserved cells as 0 (not 0.5): what a correlative matcher scores,
+    /// so that a pose cannot win by putting a scan where the map saw nothing.
+    pub fn observed_prob_row(&self, row: usize) -> impl Iterator<Item = f32> + '_ {
+        let range = if row < self.height {
+            row * self.width..(row + 1) * self.width
+        } else {
+            0..0
+        };
+        self.cells[range].iter().map(|cell| {
+            if cell[STAMP] == 0 {
+                0.0
+            } else {
+                decode_prob(cell[PROB])
+            }
+        })
+    }
+
+    /// Columns and rows (inclusive) of a box that holds every observed cell, or `None` when no
+    /// cell is.
+    pub fn observed_box(&self) -> Option<([i64; 2], [i64; 2])> {
+        (self.observed_lo[0] <= self.observed_hi[0] && self.observed_lo[1] <= self.observed_hi[1])
+            .then_some((self.observed_lo, self.observed_hi))
+    }
+
+    fn note_observed(&mut self, a: [i64; 2], b: [i64; 2]) {
+        for k in 0..2 {
+            self.observed_lo[k] = self.observed_lo[k].min(a[k]).min(b[k]);
+            self.observed_hi[k] = self.observed_hi[k].max(a[k]).max(b[k]);
+        }
     }
 
     /// The cell's log-odds (0 where unobserved or outside).
     pub fn log_odds(&self, col: i64, row: i64) -> f32 {
-        self.index(col, row).map_or(0.0, |i| self.log_odds[i])
+        self.index(col, row)
+            .map_or(0.0, |i| f32::from_bits(self.cells[i][LOG_ODDS]))
     }
 
     /// Whether any map update touched the cell.
     pub fn is_observed(&self, col: i64, row: i64) -> bool {
-        self.index(col, row).is_some_and(|i| self.stamp[i] != 0)
+        self.index(col, row)
+            .is_some_and(|i| self.cells[i][STAMP] != 0)
     }
 
     /// Adds `delta` log-odds to a cell unless update `stamp` already changed it; returns whether
@@ -101,14 +195,55 @@ impl LogOddsGrid {
         let Some(i) = self.index(col, row) else {
             return false;
         };
-        if self.stamp[i] == stamp {
+        if self.cells[i][STAMP] == stamp {
             return false;
         }
-        let l = (self.log_odds[i] + delta).clamp(-LOG_ODDS_LIMIT, LOG_ODDS_LIMIT);
-        self.log_odds[i] = l;
-        self.prob[i] = 1.0 - 1.0 / (1.0 + l.exp());
-        self.stamp[i] = stamp;
+        add_to_cell(&mut self.cells[i], delta, stamp);
+        self.note_observed([col, row], [col, row]);
         true
+    }
+
+    /// Adds `delta` log-odds, as [`Self::add_once`], to the first `count` cells of the
+    /// Bresenham line from `start` towards `end` (never `end` itself). Both ends must lie inside
+    /// the grid (then so does the line); otherwise nothing changes.
+    pub fn add_once_along(
+        &mut self,
+        start: [i64; 2],
+        end: [i64; 2],
+        count: usize,
+        delta: f32,
+        stamp: u32,
+    ) {
+        let (Some(mut i), Some(_)) = (self.index(start[0], start[1]), self.index(end[0], end[1]))
+        else {
+            return;
+        };
+        if count > 0 {
+            self.note_observed(start, end);
+        }
+        // Bresenham's all-octant walk, by raster index alone: it takes one step per cell of the
+        // longer axis, so the cells before `end` are exactly that many.
+        let dx = (end[0] - start[0]).abs();
+        let dy = -(end[1] - start[1]).abs();
+        let step_x: isize = if end[0] >= start[0] { 1 } else { -1 };
+        let step_y = if end[1] >= start[1] { 1 } else { -1 } * self.width as isize;
+        let steps = dx.max(-dy) as usize;
+        let mut err = dx + dy;
+        for _ in 0..count.min(steps) {
+            let cell = &mut self.cells[i];
+            if cell[STAMP] != stamp {
+                add_to_cell(cell, delta, stamp);
+            }
+            let e2 = 2 * err;
+            if e2 >= dy {
+                err += dy;
+                i = i.wrapping_add_signed(step_x);
+            }
+            if e2 <= dx {
+                err += dx;
+                i = i.wrapping_add_signed(step_y);
+            }
+        }
     }
 
     /// Grows the grid (keeping its content) so that it holds every cell of the world box.
@@ -171,16 +306,28 @@ impl LogOddsGrid {
             )
         };
         let width = (new_hi[0] - new_lo[0] + 1) as usize;
+        if std::env::var_os("GROWDBG").is_some() {
+            eprintln!(
+                "grow {} {}x{} -> {}x{}",
+                self.cell_m,
+                self.width,
+                self.height,
+                width,
+                (new_hi[1] - new_lo[1] + 1)
+            );
+        }
         let height = (new_hi[1] - new_lo[1] + 1) as usize;
-        let mut log_odds = vec![0.0; width * height];
-        let mut prob = vec![0.5; width * height];
-        let mut stamp = vec![0; width * height];
+        let mut cells = vec![[0; 3]; width * height];
         for row in 0..self.height {
             let src = row * self.width;
             let dst = (row as i64 - new_lo[1]) as usize * width + (-new_lo[0]) as usize;
-            log_odds[dst..dst + self.width].copy_from_slice(&self.log_odds[src..src + self.width]);
-            prob[dst..dst + self.width].copy_from_slice(&self.prob[src..src + self.width]);
-            stamp[dst..dst + self.width].copy_from_slice(&self.stamp[src..src + self.width]);
+            cells[dst..dst + self.width].copy_from_slice(&self.cells[src..src + self.width]);
+        }
+        if self.observed_box().is_some() {
+            for (k, shift) in new_lo.iter().enumerate() {
+                self.observed_lo[k] -= shift;
+                self.observed_hi[k] -= shift;
+            }
         }
         self.origin_cell = [
             self.origin_cell[0] + new_lo[0],
@@ -188,9 +335,7 @@ impl LogOddsGrid {
         ];
         self.width = width;
         self.height = height;
-        self.log_odds = log_odds;
-        self.prob = prob;
-        self.stamp = stamp;
+        self.cells = cells;
     }
 }
 
@@ -211,6 +356,20 @@ mod tests {
         assert!(grid.is_observed(c2, r2));
         assert!(grid.prob(c2, r2) > 0.85);
         assert!(grid.cell_of(Point2::new(-50.0, -30.0))[0] >= 0);
+        assert_eq!(grid.observed_box(), Some(([c2, r2], [c2, r2])));
+    }
+
+    #[test]
+    fn a_covering_grid_holds_its_box_exactly() {
+        let grid = LogOddsGrid::covering(0.1, Point2::new(-1.02, 0.33), Point2::new(2.0, 0.91));
+        assert_eq!(grid.cell_of(Point2::new(-1.02, 0.33)), [0, 0]);
+        let [c, r] = grid.cell_of(Point2::new(2.0, 0.91));
+        assert_eq!(
+            [c as usize + 1, r as usize + 1],
+            [grid.width(), grid.height()]
+        );
+        assert_eq!(grid.prob(0, 0), 0.5);
+        assert!(!grid.is_observed(c, r));
     }
 
     #[test]
@@ -221,6 +380,18 @@ mod tests {
         assert!(!grid.add_once(3, 4, 1.0, 7));
         assert!(grid.add_once(3, 4, 1.0, 8));
         assert_eq!(grid.log_odds(3, 4), 2.0);
+    }
+
+    #[test]
+    fn floor_to_i64_is_floor() {
+        for x in [
+            0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 2.999_999, -2.000_001, 1e-300, -1e-300, 7.0e15,
+            -7.0e15, 1e30, -1e30,
+        ] {
+            assert_eq!(floor_to_i64(x), x.floor() as i64, "{x}");
+        }
+        assert_eq!(floor_to_i64(f64::NAN), 0);
+        assert_eq!(floor_to_i64(f64::NEG_INFINITY), i64::MIN);
     }
 
     #[test]

@@ -29,6 +29,25 @@ impl MultiResolutionMap {
         }
     }
 
+    /// As [`Self::new`], with every level holding exactly the world box (see
+    /// [`LogOddsGrid::covering`]): for a map drawn once from scans whose extent is known.
+    pub fn covering(
+        resolution_m: f64,
+        levels: usize,
+        min_in_world: Point2<f64>,
+        max_in_world: Point2<f64>,
+    ) -> Self {
+        Self {
+            levels: (0..levels.max(1))
+                .map(|i| {
+                    let cell_m = resolution_m * f64::from(1u32 << i);
+                    LogOddsGrid::covering(cell_m, min_in_world, max_in_world)
+                })
+                .collect(),
+            updates: 0,
+        }
+    }
+
     pub fn levels(&self) -> &[LogOddsGrid] {
         &self.levels
     }

@@ -6,7 +6,11 @@
 //! graph-based SLAM", 2D case). Loop constraints get a Cauchy kernel (reweighted each
 //! iteration), so that a false match far off the rest barely pulls. The normal equations are sparse (3 x 3 blocks per
 //! constraint); they are solved by conjugate gradients with a block-Jacobi preconditioner,
-//! matrix-free, so nothing dense of the graph's size is ever built. Node 0 is held fixed.
+//! matrix-free, so nothing dense of the graph's size is ever built. Their preconditioner is the
+//! scan chain's own system, exact: the constraints between consecutive nodes make a block
+//! tridiagonal matrix, solved in O(n) ([`ChainPreconditioner`]), so conjugate gradients only has to
+//! resolve what the loops add (a block-Jacobi preconditioner needed about as many iterations as
+//! there are nodes on a long chain). Node 0 is held fixed.
 //! Does not own where constraints come from ([`super::GraphSlam`]).
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
@@ -161,6 +165,8 @@ impl PoseGraph {
         let mut blocks = Vec::with_capacity(self.constraints.len());
         let mut b = vec![Vector3::zeros(); n];
         let mut diagonal = vec![Matrix3::zeros(); n];
+        // below[i]: the block H(i, i - 1) of the constraints between consecutive nodes.
+        let mut below = vec![Matrix3::zeros(); n];
         for c in &self.constraints {
             let (e, ja, jb) = self.linearize(c);
             let omega = c.information * Self::weight(c, &e);
@@ -168,16 +174,17 @@ impl PoseGraph {
             b[c.to] += jb.transpose() * omega * e;
             diagonal[c.from] += ja.transpose() * omega * ja;
             diagonal[c.to] += jb.transpose() * omega * jb;
+            if c.to == c.from + 1 {
+                below[c.to] += jb.transpose() * omega * ja;
+            } else if c.from == c.to + 1 {
+                below[c.from] += ja.transpose() * omega * jb;
+            }
             blocks.push((c.from, c.to, ja, jb, omega));
         }
-        let preconditioner: Vec<Matrix3<f64>> = diagonal
-            .iter()
-            .map(|d| {
-                (d + Matrix3::identity() * 1e-9)
-                    .try_inverse()
-                    .unwrap_or_else(Matrix3::zeros)
-            })
-            .collect();
+        // Node 0 is fixed: its row and column are the identity's.
+        diagonal[0] = Matrix3::identity();
+        below[1] = Matrix3::zeros();
+        let preconditioner = ChainPreconditioner::new(&diagonal, &below);
         let multiply = |x: &[Vector3<f64>], out: &mut [Vector3<f64>]| {
             out.iter_mut().for_each(|v| *v = Vector3::zeros());
             for (a, bn, ja, jb, omega) in &blocks {
@@ -190,15 +197,69 @@ impl PoseGraph {
         let rhs: Vec<Vector3<f64>> = std::iter::once(Vector3::zeros())
             .chain(b.iter().skip(1).map(|v| -v))
             .collect();
-        conjugate_gradients(&rhs, &preconditioner, multiply, 4 * n + 100)
+        conjugate_gradients(
+            &rhs,
+            |r, z| preconditioner.solve(r, z),
+            multiply,
+            4 * n + 100,
+        )
     }
 }
 
-/// Preconditioned conjugate gradients for `A x = rhs`, `A` given by `multiply`, block-Jacobi
-/// `preconditioner`; stops when the residual falls under 1e-10 of its start.
+/// The exact inverse of a symmetric block tridiagonal matrix (diagonal blocks `D_i`, blocks
+/// `L_i = H(i, i - 1)` below them), by block LDL^T: `S_0 = D_0`,
+/// `S_i = D_i - L_i S_{i-1}^-1 L_i^T`, then a forward and a backward sweep per solve.
+struct ChainPreconditioner {
+    s_inverse: Vec<Matrix3<f64>>,
+    /// `L_i S_{i-1}^-1` (index 0 unused).
+    gain: Vec<Matrix3<f64>>,
+    below: Vec<Matrix3<f64>>,
+}
+
+impl ChainPreconditioner {
+    fn new(diagonal: &[Matrix3<f64>], below: &[Matrix3<f64>]) -> Self {
+        let n = diagonal.len();
+        let mut s_inverse = Vec::with_capacity(n);
+        let mut gain = vec![Matrix3::zeros(); n];
+        for i in 0..n {
+            let s = if i == 0 {
+                diagonal[0]
+            } else {
+                gain[i] = below[i] * s_inverse[i - 1];
+                diagonal[i] - gain[i] * below[i].transpose()
+            };
+            let s = s + Matrix3::identity() * 1e-9;
+            s_inverse.push(s.try_inverse().unwrap_or_else(Matrix3::zeros));
+        }
+        Self {
+            s_inverse,
+            gain,
+            below: below.to_vec(),
+        }
+    }
+
+    /// `z = M^-1 r`.
+    fn solve(&self, r: &[Vector3<f64>], z: &mut [Vector3<f64>]) {
+        let n = r.len();
+        if n == 0 {
+            return;
+        }
+        z[0] = r[0];
+        for i in 1..n {
+            z[i] = r[i] - self.gain[i] * z[i - 1];
+        }
+        z[n - 1] = self.s_inverse[n - 1] * z[n - 1];
+        for i in (0..n - 1).rev() {
+            z[i] = self.s_inverse[i] * (z[i] - self.below[i + 1].transpose() * z[i + 1]);
+        }
+    }
+}
+
+/// Preconditioned conjugate gradients for `A x = rhs`, `A` given by `multiply`, `M^-1` by
+/// `precondition`; stops when the residual falls under 1e-10 of its start.
 fn conjugate_gradients(
     rhs: &[Vector3<f64>],
-    preconditioner: &[Matrix3<f64>],
+    precondition: impl Fn(&[Vector3<f64>], &mut [Vector3<f64>]),
     multiply: impl Fn(&[Vector3<f64>], &mut [Vector3<f64>]),
     max_iterations: usize,
 ) -> Option<Vec<Vector3<f64>>> {
@@ -208,7 +269,8 @@ fn conjugate_gradients(
     };
     let mut x = vec![Vector3::zeros(); n];
     let mut r = rhs.to_vec();
-    let mut z: Vec<Vector3<f64>> = r.iter().zip(preconditioner).map(|(r, m)| m * r).collect();
+    let mut z = vec![Vector3::zeros(); n];
+    precondition(&r, &mut z);
     let mut p = z.clone();
     let mut ap = vec![Vector3::zeros(); n];
     let mut rz = dot(&r, &z);
@@ -233,9 +295,7 @@ fn conjugate_gradients(
         if dot(&r, &r).sqrt() < 1e-10 * start {
             break;
         }
-        for i in 0..n {
-            z[i] = preconditioner[i] * r[i];
-        }
+        precondition(&r, &mut z);
         let rz_next = dot(&r, &z);
         let beta = rz_next / rz;
         rz = rz_next;
@@ -329,6 +389,45 @@ mod tests {
         let end = graph.nodes()[10];
         assert!((end.translation.vector - Vector2::new(10.0, 0.0)).norm() < 1.0);
         assert!(end.rotation.angle().abs() < 0.1);
+    }
+
+    /// The preconditioner inverts a block tridiagonal matrix exactly.
+    #[test]
+    fn the_chain_preconditioner_solves_its_tridiagonal_system() {
+        let n = 6;
+        let block =
+            |i: usize, k: f64| Matrix3::from_fn(|r, c| ((i * 7 + r * 3 + c) as f64 * k).sin());
+        let below: Vec<Matrix3<f64>> = (0..n)
+            .map(|i| {
+                if i == 0 {
+                    Matrix3::zeros()
+                } else {
+                    block(i, 0.7)
+                }
+            })
+            .collect();
+        // Diagonally dominant, so the matrix is positive definite.
+        let diagonal: Vec<Matrix3<f64>> = (0..n)
+            .map(|i| {
+                let b = block(i, 1.3);
+                b * b.transpose() + Matrix3::identity() * 8.0
+            })
+            .collect();
+        let r: Vec<Vector3<f64>> = (0..n)
+            .map(|i| Vector3::new(i as f64, 1.0 - i as f64, 0.5))
+            .collect();
+        let mut z = vec![Vector3::zeros(); n];
+        ChainPreconditioner::new(&diagonal, &below).solve(&r, &mut z);
+        for i in 0..n {
+            let mut hz = diagonal[i] * z[i];
+            if i > 0 {
+                hz += below[i] * z[i - 1];
+            }
+            if i + 1 < n {
+                hz += below[i + 1].transpose() * z[i + 1];
+            }
+            assert!((hz - r[i]).norm() < 1e-9, "row {i}: {hz} against {}", r[i]);
+        }
     }
 
     #[test]

@@ -43,13 +43,7 @@ pub fn integrate_scan(
             range_m,
             grazing_margin_m(endpoints_in_world, sensor_in_world, i),
         );
-        let mut n = 0;
-        for_each_cell_before(start, end, |c, r| {
-            if n < keep {
-                grid.add_once(c, r, log_odds_free, stamp);
-            }
-            n += 1;
-        });
+        grid.add_once_along(start, end, keep, log_odds_free, stamp);
     }
 }
 
@@ -87,7 +81,9 @@ fn free_cells(start: [i64; 2], end: [i64; 2], range_m: f64, margin_m: f64) -> us
         .clamp(0.0, before_end) as usize
 }
 
-/// Calls `f` on every cell of the Bresenham line from `start` up to, not including, `end`.
+/// Calls `f` on every cell of the Bresenham line from `start` up to, not including, `end`
+/// (the walk [`LogOddsGrid::add_once_along`] makes, kept here as its reference in tests).
+#[cfg(test)]
 fn for_each_cell_before(start: [i64; 2], end: [i64; 2], mut f: impl FnMut(i64, i64)) {
     let (mut x, mut y) = (start[0], start[1]);
     let dx = (end[0] - x).abs();
@@ -122,6 +118,40 @@ mod tests {
         assert_eq!(cells.len(), 5);
         for w in cells.windows(2) {
             assert!((w[1][0] - w[0][0]).abs() <= 1 && (w[1][1] - w[0][1]).abs() <= 1);
+        }
+    }
+
+    /// The grid's walk frees the reference walk's cells, the first `count` of them, and no other.
+    #[test]
+    fn the_grids_line_walk_is_bresenhams() {
+        let mut grid = LogOddsGrid::new(1.0);
+        grid.ensure_covers(Point2::new(-20.0, -20.0), Point2::new(20.0, 20.0));
+        let mut stamp = 0;
+        let mut ends = vec![[7, 3], [-5, 9], [0, -11], [-13, -2], [4, 4], [0, 0], [1, 0]];
+        ends.extend((-9..=9).flat_map(|x| (-9..=9).map(move |y| [x, y])));
+        for end in ends {
+            let start = grid.cell_of(Point2::new(0.5, 0.5));
+            let end = [start[0] + end[0], start[1] + end[1]];
+            let mut reference = Vec::new();
+            for_each_cell_before(start, end, |c, r| reference.push([c, r]));
+            for count in [
+                0,
+                1,
+                reference.len() / 2,
+                reference.len(),
+                reference.len() + 3,
+            ] {
+                stamp += 1;
+                grid.add_once_along(start, end, count, -1.0, stamp);
+                let changed: Vec<[i64; 2]> = (0..grid.width() as i64)
+                    .flat_map(|c| (0..grid.height() as i64).map(move |r| [c, r]))
+                    .filter(|[c, r]| grid.log_odds(*c, *r) != 0.0)
+                    .collect();
+                let mut expected = reference[..count.min(reference.len())].to_vec();
+                expected.sort_unstable();
+                assert_eq!(changed, expected, "line to {end:?}, {count} cells");
+                grid.add_once_along(start, end, count, 1.0, stamp + 1_000);
+            }
         }
     }
 
