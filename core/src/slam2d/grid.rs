@@ -306,16 +306,6 @@ impl LogOddsGrid {
             )
         };
         let width = (new_hi[0] - new_lo[0] + 1) as usize;
-        if std::env::var_os("GROWDBG").is_some() {
-            eprintln!(
-                "grow {} {}x{} -> {}x{}",
-                self.cell_m,
-                self.width,
-                self.height,
-                width,
-                (new_hi[1] - new_lo[1] + 1)
-            );
-        }
         let height = (new_hi[1] - new_lo[1] + 1) as usize;
         let mut cells = vec![[0; 3]; width * height];
         for row in 0..self.height {
