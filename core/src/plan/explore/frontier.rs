@@ -6,7 +6,8 @@
 //! cluster, represented by its point nearest the cluster mean) and [`information_gain_m2`]
 //! (unknown area within `radius_m` that is not behind an occupied cell: a flood fill through
 //! non-occupied cells, so the unseen inside of a wall or the outside of the building does not
-//! count, where rrt_exploration's square window would count it). Does not own the trees
+//! count, where rrt_exploration's square window would count it), and [`open_frontiers`], the
+//! three together for a finished map. Does not own the trees
 //! ([`super::rrt`]) or the ranking ([`super::Explorer`]).
 
 use std::collections::BTreeMap;
@@ -37,6 +38,25 @@ pub fn grid_frontiers(grid: &OccupancyGrid, stride: usize) -> Vec<Point2<f64>> {
         }
     }
     out
+}
+
+/// The frontiers of a finished map worth showing: the grid detector's points clustered in
+/// `tile_m` squares, each cluster's representative kept when the cluster holds at least
+/// `min_cells` frontier cells (a gap, not a speck of noise in a wall) and at least
+/// `min_gain_m2` of unknown area lies within `radius_m` of it (the explorer's own filter).
+pub fn open_frontiers(
+    grid: &OccupancyGrid,
+    tile_m: f64,
+    min_cells: usize,
+    radius_m: f64,
+    min_gain_m2: f64,
+) -> Vec<Point2<f64>> {
+    cluster(&grid_frontiers(grid, 1), tile_m)
+        .into_iter()
+        .filter(|c| c.members >= min_cells)
+        .map(|c| c.representative)
+        .filter(|&p| information_gain_m2(grid, p, radius_m) >= min_gain_m2)
+        .collect()
 }
 
 /// A cluster of frontier points.
@@ -148,6 +168,28 @@ mod tests {
             grid.data[10 * 40 + c] = 100;
         }
         grid
+    }
+
+    #[test]
+    fn open_frontiers_are_one_per_tile_and_skip_specks() {
+        let mut grid = half_known();
+        // A speck: one unknown cell in the free half, far from the border.
+        grid.data[3 * 40 + 3] = -1;
+        let all = grid_frontiers(&grid, 1);
+        let open = open_frontiers(&grid, 0.5, 1, 1.0, 0.1);
+        assert!(
+            open.len() < all.len() / 3,
+            "{} of {}",
+            open.len(),
+            all.len()
+        );
+        assert!(open.iter().all(|p| (p.x - 1.95).abs() < 1e-6), "{open:?}");
+        let mut tiles: Vec<(i64, i64)> = open
+            .iter()
+            .map(|p| ((p.x / 0.5).floor() as i64, (p.y / 0.5).floor() as i64))
+            .collect();
+        tiles.dedup();
+        assert_eq!(tiles.len(), open.len());
     }
 
     #[test]

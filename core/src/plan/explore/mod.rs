@@ -30,7 +30,7 @@ use nalgebra::Point2;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
-pub use frontier::{Cluster, cluster, grid_frontiers, information_gain_m2};
+pub use frontier::{Cluster, cluster, grid_frontiers, information_gain_m2, open_frontiers};
 pub use mapper::{LogOddsMapper, MapperParams};
 pub use nav::{NavGrid, NavParams, Reach};
 pub use rrt::RrtTree;

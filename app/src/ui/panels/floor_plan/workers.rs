@@ -12,7 +12,7 @@ use sitescan_core::types::OccupancyGrid;
 
 use anyhow::Context;
 use sitescan_core::io::{Message, Recording, Role};
-use sitescan_core::plan::explore::frontier::grid_frontiers;
+use sitescan_core::plan::explore::{ExploreParams, open_frontiers};
 use sitescan_core::types::{Pose2, pose2_from_pose3};
 
 use crate::explore::{ExploreSession, ExploreView, Mapping, building};
@@ -154,9 +154,15 @@ pub fn explore_worker(
     }
 }
 
+/// A recorded map's frontiers are shown one per square of this side...
+const RECORDED_FRONTIER_TILE_M: f64 = 2.0;
+/// ... where at least this many frontier cells (0.25 m at 5 cm) make a gap, not a speck.
+const RECORDED_FRONTIER_CELLS: usize = 5;
+
 /// The last occupancy grid of a recording (MCAP or bag; `/map` of `sitescan slam2d --out`)
 /// and the robot's poses on its odometry topic (`/slam_out_pose`), as a view; the frontiers are
-/// the grid's own (free cells beside unknown ones).
+/// the grid's own (free cells beside unknown ones), one per 2 m square with unknown area worth
+/// a look.
 pub fn read_map(path: &std::path::Path) -> anyhow::Result<ExploreView> {
     let rec = Recording::open(path)?;
     let map_topic = rec
@@ -203,7 +209,16 @@ pub fn read_map(path: &std::path::Path) -> anyhow::Result<ExploreView> {
     Ok(ExploreView {
         source: format!("{name}: {map_topic}, {} poses", poses.len()),
         t_s,
-        frontiers_in_map: grid_frontiers(&grid, 4),
+        frontiers_in_map: {
+            let p = ExploreParams::default();
+            open_frontiers(
+                &grid,
+                RECORDED_FRONTIER_TILE_M,
+                RECORDED_FRONTIER_CELLS,
+                p.gain_radius_m,
+                p.min_gain_m2,
+            )
+        },
         grid,
         walked_in_map: poses.iter().map(at).collect(),
         map_from_robot: poses.last().copied().unwrap_or_else(Pose2::identity),
