@@ -155,28 +155,6 @@ impl PrecomputedGrids {
         window_rad: f64,
         min_score: f64,
     ) -> Option<Found> {
-        self.search_from(
-            points_in_robot,
-            centre,
-            window_m,
-            window_rad,
-            min_score,
-            None,
-        )
-    }
-
-    /// [`Self::search`] that starts from the window's pose nearest `incumbent` (a prediction) as
-    /// the best so far: the same optimum (but for ties, which the incumbent keeps), with every
-    /// branch that cannot beat the prediction pruned from the start.
-    pub fn search_from(
-        &self,
-        points_in_robot: &[Point2<f64>],
-        centre: &Pose2,
-        window_m: f64,
-        window_rad: f64,
-        min_score: f64,
-        incumbent: Option<&Pose2>,
-    ) -> Option<Found> {
         if points_in_robot.is_empty() {
             return None;
         }
@@ -237,24 +215,7 @@ impl PrecomputedGrids {
             }
         }
         roots.sort_by_key(|c| std::cmp::Reverse(c.score));
-        let mut best: Option<Candidate> = incumbent.and_then(|pose| {
-            let turn = pose.rotation.angle() - centre.rotation.angle();
-            let turn = (turn + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI;
-            let k = ((turn / yaw_step).round() as i64).clamp(-yaw_steps, yaw_steps);
-            let d = (pose.translation.vector - centre.translation.vector) / self.cell_m;
-            let dx = (d.x.round() as i64).clamp(-shifts, shifts);
-            let dy = (d.y.round() as i64).clamp(-shifts, shifts);
-            let yaw = (k + yaw_steps) as usize;
-            let s = score(0, yaw, dx, dy);
-            (s >= threshold).then_some(Candidate {
-                level: 0,
-                yaw,
-                dx,
-                dy,
-                score: s,
-            })
-        });
+        let mut best: Option<Candidate> = None;
         let mut stack: Vec<Candidate> = Vec::new();
         for root in roots {
             if best.is_some_and(|b| root.score <= b.score) {

@@ -20,8 +20,7 @@ pub fn odometry_step(current: Option<Pose2>, previous: Option<Pose2>) -> Option<
 /// Start poses for matching against `map`: the odometry prediction alone when odometry is given
 /// (`odometry_step`, `previous_from_current`), else the constant-velocity prediction
 /// (`last_step`), the last pose, and the best pose of the exact search of the whole window
-/// around the last pose on a coarse level ([`search_start`], which starts from the prediction as
-/// the best pose so far).
+/// around the last pose on a coarse level ([`search_start`]).
 pub fn starts(
     map: &MultiResolutionMap,
     params: &SlamParams,
@@ -33,9 +32,8 @@ pub fn starts(
     if let Some(step) = odometry_step {
         return vec![previous * step];
     }
-    let prediction = previous * last_step;
-    let mut starts = vec![prediction, *previous];
-    starts.extend(search_start(map, params, previous, &prediction, points));
+    let mut starts = vec![previous * last_step, *previous];
+    starts.extend(search_start(map, params, previous, points));
     starts
 }
 
@@ -59,7 +57,6 @@ pub fn search_start(
     map: &MultiResolutionMap,
     params: &SlamParams,
     previous: &Pose2,
-    prediction: &Pose2,
     points: &[Point2<f64>],
 ) -> Option<Pose2> {
     let levels = map.levels();
@@ -68,13 +65,12 @@ pub fn search_start(
     let stride = points.len().div_ceil(SEARCH_POINTS).max(1);
     let sampled: Vec<Point2<f64>> = points.iter().step_by(stride).copied().collect();
     grids
-        .search_from(
+        .search(
             &sampled,
             previous,
             params.search_window_m,
             params.search_window_rad,
             SEARCH_MIN_SCORE,
-            Some(prediction),
         )
         .map(|found| found.world_from_robot)
 }
