@@ -1,10 +1,11 @@
 //! One level of the multi-resolution map: a dense log-odds occupancy grid that grows on demand.
 //!
 //! Owns the cell storage (log-odds, the matching probability `M`, and which scan last touched a
-//! cell), the world <-> cell transforms and growth. Cells are axis-aligned with the world; the
-//! grid's corner is always a whole number of cells from the world origin, so that the levels of
+//! cell), the box of observed cells, the world <-> cell transforms, growth, and the update of
+//! one cell or of a Bresenham line of them. Cells are axis-aligned with the world; the grid's
+//! corner is always a whole number of cells from the world origin, so that the levels of
 //! [`super::MultiResolutionMap`] stay aligned. Does not own interpolation ([`super::bilinear`])
-//! or ray casting ([`super::ray_update`]).
+//! or which cells a scan updates ([`super::ray_update`]).
 
 use nalgebra::{Point2, Vector2};
 

@@ -5,12 +5,12 @@
 //! `from` frame) and Gauss-Newton over all poses at once (Grisetti et al. 2010, "A tutorial on
 //! graph-based SLAM", 2D case). Loop constraints get a Cauchy kernel (reweighted each
 //! iteration), so that a false match far off the rest barely pulls. The normal equations are sparse (3 x 3 blocks per
-//! constraint); they are solved by conjugate gradients with a block-Jacobi preconditioner,
-//! matrix-free, so nothing dense of the graph's size is ever built. Their preconditioner is the
-//! scan chain's own system, exact: the constraints between consecutive nodes make a block
-//! tridiagonal matrix, solved in O(n) ([`ChainPreconditioner`]), so conjugate gradients only has to
-//! resolve what the loops add (a block-Jacobi preconditioner needed about as many iterations as
-//! there are nodes on a long chain). Node 0 is held fixed.
+//! constraint); they are solved by conjugate gradients, matrix-free, so nothing dense of the
+//! graph's size is ever built. The preconditioner is the scan chain's own system, exact: the
+//! constraints between consecutive nodes make a block tridiagonal matrix, solved in O(n)
+//! ([`ChainPreconditioner`]), so conjugate gradients only has to resolve what the loops add (a
+//! block-Jacobi preconditioner needed about as many iterations as there are nodes on a long
+//! chain). Node 0 is held fixed.
 //! Does not own where constraints come from ([`super::GraphSlam`]).
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
@@ -184,7 +184,7 @@ impl PoseGraph {
         // Node 0 is fixed: its row and column are the identity's.
         diagonal[0] = Matrix3::identity();
         below[1] = Matrix3::zeros();
-        let preconditioner = ChainPreconditioner::new(&diagonal, &below);
+        let preconditioner = ChainPreconditioner::new(&diagonal, below);
         let multiply = |x: &[Vector3<f64>], out: &mut [Vector3<f64>]| {
             out.iter_mut().for_each(|v| *v = Vector3::zeros());
             for (a, bn, ja, jb, omega) in &blocks {
@@ -217,7 +217,7 @@ struct ChainPreconditioner {
 }
 
 impl ChainPreconditioner {
-    fn new(diagonal: &[Matrix3<f64>], below: &[Matrix3<f64>]) -> Self {
+    fn new(diagonal: &[Matrix3<f64>], below: Vec<Matrix3<f64>>) -> Self {
         let n = diagonal.len();
         let mut s_inverse = Vec::with_capacity(n);
         let mut gain = vec![Matrix3::zeros(); n];
@@ -234,7 +234,7 @@ impl ChainPreconditioner {
         Self {
             s_inverse,
             gain,
-            below: below.to_vec(),
+            below,
         }
     }
 
@@ -417,7 +417,7 @@ mod tests {
             .map(|i| Vector3::new(i as f64, 1.0 - i as f64, 0.5))
             .collect();
         let mut z = vec![Vector3::zeros(); n];
-        ChainPreconditioner::new(&diagonal, &below).solve(&r, &mut z);
+        ChainPreconditioner::new(&diagonal, below.clone()).solve(&r, &mut z);
         for i in 0..n {
             let mut hz = diagonal[i] * z[i];
             if i > 0 {
