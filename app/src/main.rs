@@ -215,8 +215,9 @@ enum Command {
         /// miss the true ones (for a range of sites the seed goes into the name: OUT-SEED.png).
         #[arg(long, value_name = "OUT.png")]
         map: Option<PathBuf>,
-        /// Map with Hector SLAM on the scans (wheel odometry as its prior) instead of the
-        /// simulator's true poses; the planner and the robot's goals then live in its frame.
+        /// Map with Hector SLAM on the scans (wheel odometry as its prior and to correct each
+        /// scan for the motion during it) instead of the simulator's true poses; the planner
+        /// and the robot's goals then live in its frame.
         #[arg(long)]
         slam: bool,
         /// Print JSON (keys documented in the README).

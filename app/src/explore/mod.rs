@@ -77,7 +77,8 @@ pub enum Mapping {
     /// The simulator's true poses: the map measures the laser model and the mapper alone.
     TruePose,
     /// Hector SLAM (`core::slam2d::HectorSlam`) on the scans, with the wheel odometry as its
-    /// prior: the map, the planner and the robot's goals live in the SLAM's frame.
+    /// prior and to correct each scan for the motion during it: the map, the planner and the
+    /// robot's goals live in the SLAM's frame.
     Hector,
 }
 
@@ -393,7 +394,7 @@ impl<'a> ExploreSession<'a> {
             }
             Some(slam) => {
                 let odom0 = pose2_from_pose3(&at(0.0).1);
-                let map_from_body = slam.update(scan, Some(odom0));
+                let map_from_body = slam.update_deskewed(scan, |s| pose2_from_pose3(&at(s).1));
                 let odom0_inv = odom0.inverse();
                 self.mapper.insert(scan, |s| {
                     map_from_body * odom0_inv * pose2_from_pose3(&at(s).1) * body_from_laser

@@ -3,14 +3,15 @@
 //! Owns [`HectorSlam`], which only wires the methods of its sibling modules: the prediction
 //! (odometry increment when given, else constant velocity), the start candidates without
 //! odometry, Gauss-Newton per level from the coarsest to the finest, the map-update threshold,
-//! and the pose stream. No loop closure (Hector has none).
+//! and the pose stream; with odometry through the scan, the scan is first corrected for the
+//! robot's motion during it. No loop closure (Hector has none).
 
 use nalgebra::Point2;
 
 use super::matching::{best_match, odometry_step, starts};
 use super::multires::MultiResolutionMap;
 use super::params::SlamParams;
-use super::scan_points::{endpoints_in_robot, in_world};
+use super::scan_points::{endpoints_in_robot, endpoints_in_robot_deskewed, in_world};
 use crate::types::{LaserScan, OccupancyGrid, Pose2, Time};
 
 /// A pose of the robot at a scan's time: `world_from_robot`, world = the SLAM map frame.
@@ -73,6 +74,36 @@ impl HectorSlam {
             self.params.min_range_m,
             self.params.max_range_m,
         );
+        self.update_points(scan.stamp, &points, odometry_prior)
+    }
+
+    /// [`Self::update`] with odometry through the scan: `odom_from_robot_at(s)` is the
+    /// robot's odometry pose `s` seconds after the scan's stamp. The scan is first corrected
+    /// for the motion during it ([`endpoints_in_robot_deskewed`]), and the pose returned is
+    /// the robot's at the stamp.
+    pub fn update_deskewed(
+        &mut self,
+        scan: &LaserScan,
+        odom_from_robot_at: impl Fn(f64) -> Pose2,
+    ) -> Pose2 {
+        let odom_from_start = odom_from_robot_at(0.0);
+        let start_from_odom = odom_from_start.inverse();
+        let points = endpoints_in_robot_deskewed(
+            scan,
+            &self.robot_from_laser,
+            self.params.min_range_m,
+            self.params.max_range_m,
+            |s| start_from_odom * odom_from_robot_at(s),
+        );
+        self.update_points(scan.stamp, &points, Some(odom_from_start))
+    }
+
+    fn update_points(
+        &mut self,
+        stamp: Time,
+        points: &[Point2<f64>],
+        odometry_prior: Option<Pose2>,
+    ) -> Pose2 {
         let pose = match self.poses.last() {
             None => odometry_prior.unwrap_or_else(Pose2::identity),
             Some(previous) => {
@@ -81,11 +112,11 @@ impl HectorSlam {
                     &self.map,
                     &self.params,
                     &previous,
-                    &points,
+                    points,
                     &self.last_step,
                     odometry_step(odometry_prior, self.last_odometry),
                 );
-                best_match(&self.map, &self.params, &points, &starts)
+                best_match(&self.map, &self.params, points, &starts)
             }
         };
         self.used_odometry |= odometry_prior.is_some();
@@ -94,11 +125,11 @@ impl HectorSlam {
         }
         self.last_odometry = odometry_prior;
         self.poses.push(StampedPose2 {
-            stamp: scan.stamp,
+            stamp,
             world_from_robot: pose,
         });
         if self.needs_map_update(&pose) {
-            self.integrate(&points, &pose);
+            self.integrate(points, &pose);
         }
         pose
     }

@@ -52,6 +52,25 @@ fn scan_at(world_from_robot: &Pose2) -> LaserScan {
     }
 }
 
+/// [`scan_at`] taken while the robot moves: beam `i` fires `i * dt_s` after the stamp, from
+/// `world_from_robot_at(i * dt_s)`.
+fn scan_while_moving(world_from_robot_at: &dyn Fn(f64) -> Pose2, dt_s: f64) -> LaserScan {
+    let mut scan = scan_at(&world_from_robot_at(0.0));
+    let inc = f64::from(scan.angle_increment_rad);
+    let angle_min = f64::from(scan.angle_min_rad);
+    for (i, r) in scan.ranges_m.iter_mut().enumerate() {
+        let at = world_from_robot_at(i as f64 * dt_s);
+        let a = at.rotation.angle() + angle_min + i as f64 * inc;
+        let dir = Vector2::new(a.cos(), a.sin());
+        *r = room_segments()
+            .iter()
+            .filter_map(|[a, b]| ray_hits_segment(at * Point2::origin(), dir, *a, *b))
+            .fold(f64::INFINITY, f64::min) as f32;
+    }
+    scan.time_increment_s = dt_s as f32;
+    scan
+}
+
 fn ray_hits_segment(
     o: Point2<f64>,
     d: Vector2<f64>,
@@ -228,4 +247,42 @@ fn scans_without_returns_neither_panic_nor_lose_the_poses_so_far() {
     hector.update(&blind, None);
     hector.update(&blind, None);
     assert_eq!(hector.poses().len(), 2);
+}
+
+/// A robot that drives at 0.5 m/s and turns at 1.5 rad/s, with a laser that takes 0.18 s per
+/// scan (the RPLidar A1's 5.5 Hz): a scan is bent by 9 cm and 15 deg. Corrected with the
+/// odometry, the matcher stays on the true path (3.5 cm, 0.1 deg at worst here, within the
+/// 5 cm of the walk above); matched as if taken at one pose, it loses it (0.46 m, 16 deg).
+#[test]
+fn a_scan_taken_while_the_robot_moves_is_matched_once_corrected_for_the_motion() {
+    let world_from_robot_at = |t: f64| pose(-3.0 + 0.5 * t, -1.0, 1.5 * t);
+    let dt_s = 0.18 / 541.0;
+    let run = |deskew: bool| {
+        let mut slam = HectorSlam::new(SlamParams::default());
+        let mut worst = (0.0f64, 0.0f64);
+        for k in 0..20 {
+            let t0 = k as f64 * 0.18;
+            let at = |s: f64| world_from_robot_at(t0 + s);
+            let scan = scan_while_moving(&at, dt_s);
+            // Odometry: the truth (the first pose defines the SLAM's world frame).
+            let estimate = if deskew {
+                slam.update_deskewed(&scan, at)
+            } else {
+                slam.update(&scan, Some(at(0.0)))
+            };
+            let (dt, dr) = error(&at(0.0), &estimate);
+            worst = (worst.0.max(dt), worst.1.max(dr));
+        }
+        worst
+    };
+    let (corrected_m, corrected_rad) = run(true);
+    let (bent_m, bent_rad) = run(false);
+    assert!(
+        corrected_m < 0.05 && corrected_rad < 0.01,
+        "corrected: off by {corrected_m} m, {corrected_rad} rad"
+    );
+    assert!(
+        bent_m > 4.0 * corrected_m && bent_rad > 4.0 * corrected_rad,
+        "uncorrected: off by {bent_m} m, {bent_rad} rad"
+    );
 }
