@@ -35,7 +35,8 @@ use sitescan_core::plan::explore::{
 };
 use sitescan_core::plan::voronoi::{UavPathParams, uav_path};
 use sitescan_core::sim::{
-    IndoorConfig, IndoorSite, RobotKind, RobotParams, Sequential, SimConfig, SimEvent, Simulation,
+    DriftConfig, IndoorConfig, IndoorSite, RobotKind, RobotParams, Sequential, SimConfig, SimEvent,
+    Simulation,
 };
 use sitescan_core::slam2d::{HectorSlam, SlamParams};
 use sitescan_core::types::{
@@ -254,7 +255,12 @@ impl<'a> ExploreSession<'a> {
         let params = RobotParams::ugv();
         let body_from_laser = params.body_from_lidar;
         let laser_height_m = params.body_height_m + body_from_laser.translation.z;
-        let sim = Simulation::new(&indoor.site, SimConfig::new(RobotKind::Ugv, seed));
+        // The odometry drifts as a wheel odometry does; exact, it would hand the SLAM the answer.
+        let sim_config = SimConfig {
+            drift: Some(DriftConfig::wheel_odometry()),
+            ..SimConfig::new(RobotKind::Ugv, seed)
+        };
+        let sim = Simulation::new(&indoor.site, sim_config);
         let start_xy = Point2::from(indoor.site.start_pose().translation.vector);
         let mapper = LogOddsMapper::new(start_xy, MapperParams::default());
         let truth = Truth::new(indoor, mapper.frame(), laser_height_m, start_xy);

@@ -37,6 +37,17 @@ impl Default for DriftConfig {
     }
 }
 
+impl DriftConfig {
+    /// A UGV's wheel odometry: 1 cm and 0.17 deg per square-root metre (about 10 cm and 1.7 deg
+    /// after 100 m, one sigma), the order of a well-calibrated indoor base on a smooth floor.
+    pub fn wheel_odometry() -> Self {
+        Self {
+            translation_sigma_per_sqrt_m: 0.01,
+            yaw_sigma_rad_per_sqrt_m: 0.003,
+        }
+    }
+}
+
 /// What is simulated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimConfig {
