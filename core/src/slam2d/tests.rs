@@ -27,17 +27,23 @@ fn room_segments() -> Vec<[Point2<f64>; 2]> {
 
 /// A 270 degree, 0.5 degree laser at `world_from_robot` in the room (exact ranges).
 fn scan_at(world_from_robot: &Pose2) -> LaserScan {
+    scan_while_moving(&|_| *world_from_robot, 0.0)
+}
+
+/// [`scan_at`] taken while the robot moves: beam `i` fires `i * dt_s` after the stamp, from
+/// `world_from_robot_at(i * dt_s)`.
+fn scan_while_moving(world_from_robot_at: &dyn Fn(f64) -> Pose2, dt_s: f64) -> LaserScan {
     let n = 541;
     let angle_min = -135f64.to_radians();
     let inc = 0.5f64.to_radians();
-    let origin = world_from_robot * Point2::origin();
     let ranges_m = (0..n)
         .map(|i| {
-            let a = world_from_robot.rotation.angle() + angle_min + i as f64 * inc;
+            let at = world_from_robot_at(i as f64 * dt_s);
+            let a = at.rotation.angle() + angle_min + i as f64 * inc;
             let dir = Vector2::new(a.cos(), a.sin());
             room_segments()
                 .iter()
-                .filter_map(|[a, b]| ray_hits_segment(origin, dir, *a, *b))
+                .filter_map(|[a, b]| ray_hits_segment(at * Point2::origin(), dir, *a, *b))
                 .fold(f64::INFINITY, f64::min) as f32
         })
         .collect();
@@ -45,30 +51,12 @@ fn scan_at(world_from_robot: &Pose2) -> LaserScan {
         angle_min_rad: angle_min as f32,
         angle_max_rad: (angle_min + (n - 1) as f64 * inc) as f32,
         angle_increment_rad: inc as f32,
+        time_increment_s: dt_s as f32,
         range_min_m: 0.05,
         range_max_m: 20.0,
         ranges_m,
         ..LaserScan::default()
     }
-}
-
-/// [`scan_at`] taken while the robot moves: beam `i` fires `i * dt_s` after the stamp, from
-/// `world_from_robot_at(i * dt_s)`.
-fn scan_while_moving(world_from_robot_at: &dyn Fn(f64) -> Pose2, dt_s: f64) -> LaserScan {
-    let mut scan = scan_at(&world_from_robot_at(0.0));
-    let inc = f64::from(scan.angle_increment_rad);
-    let angle_min = f64::from(scan.angle_min_rad);
-    for (i, r) in scan.ranges_m.iter_mut().enumerate() {
-        let at = world_from_robot_at(i as f64 * dt_s);
-        let a = at.rotation.angle() + angle_min + i as f64 * inc;
-        let dir = Vector2::new(a.cos(), a.sin());
-        *r = room_segments()
-            .iter()
-            .filter_map(|[a, b]| ray_hits_segment(at * Point2::origin(), dir, *a, *b))
-            .fold(f64::INFINITY, f64::min) as f32;
-    }
-    scan.time_increment_s = dt_s as f32;
-    scan
 }
 
 fn ray_hits_segment(
