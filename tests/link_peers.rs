@@ -131,22 +131,6 @@ fn client_shows_the_topics_and_counts_of_a_recording_served_by_mcap_play() {
     assert_eq!(report["malformed"], 0, "{report:#}");
 }
 
-/// Starts `sitescan serve FILE` on a free loopback port (extra args appended).
-fn start_serve(file: &Path, extra: &[&str]) -> (Proc, u16) {
-    let mut cmd = sitescan();
-    cmd.arg("serve")
-        .arg(file)
-        .args(["--listen", "127.0.0.1:0"])
-        .args(extra);
-    let server = Proc::spawn(cmd);
-    let (port, seen) = server.wait_line(Duration::from_secs(30), |l| {
-        l.strip_prefix("sitescan serve: listening on ws://127.0.0.1:")
-            .and_then(|p| p.trim().parse::<u16>().ok())
-    });
-    let port = port.unwrap_or_else(|| panic!("sitescan serve did not start: {seen:#?}"));
-    (server, port)
-}
-
 #[test]
 fn serve_gives_a_client_every_message_of_a_real_recording_and_answers_teleop() {
     // ROS 2 CDR (MCAP) and ROS 1 (a bag): each channel goes out in its recorded encoding.

@@ -1,6 +1,7 @@
 //! The floor plan panel as an inspector uses it: the UGV explores a small simulated building
 //! with Hector SLAM (its own worker thread, as fast as it runs), the map, frontiers and roadmap show, and a click
-//! on the map gives the drone a path that keeps its safety radius.
+//! on the map gives the drone a path that keeps its safety radius. A recorded map opens in it,
+//! and the map a robot publishes over the live link grows in it as the robot goes.
 
 use std::time::Duration;
 
@@ -8,6 +9,7 @@ use egui_kittest::kittest::Queryable;
 use nalgebra::Point2;
 use sitescan_core::plan::voronoi::UavPathParams;
 
+use crate::link_support::start_serve;
 use crate::ui_support::{harness, wait_for};
 use egui_kittest::Harness;
 use sitescan_workstation::ui::WorkstationApp;
@@ -176,6 +178,109 @@ fn a_slam2d_recording_opens_in_the_floor_plan_and_the_drone_gets_a_path_on_it() 
         env!("CARGO_MANIFEST_DIR"),
         "/../target/floor_plan_seattle.png"
     );
+    image.save(picture).expect("the picture is written");
+    std::fs::remove_dir_all(&dir).expect("the temporary folder goes");
+}
+
+/// Known cells of a view's grid (free or occupied).
+fn known_cells(view: &sitescan_workstation::explore::ExploreView) -> usize {
+    view.grid.data.iter().filter(|&&v| v >= 0).count()
+}
+
+/// A robot over the live link that publishes its 2D map, as hector_mapping does (`/map` and
+/// `/slam_out_pose`): here `sitescan serve` of what `sitescan slam2d --out` wrote on the real
+/// freiburg-101 log (a map every 20 scans), at 40 times its pace. The floor plan follows the
+/// robot's map as it grows, with the robot's trail, and a click plans the drone on it.
+#[test]
+fn the_floor_plan_follows_the_map_a_robot_publishes_over_the_link() {
+    let dir = std::env::temp_dir().join(format!("sitescan-floor-plan-link-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary folder");
+    let mcap = dir.join("freiburg-101.mcap");
+    let log = crate::common::shared_data("carmen/freiburg-101-corrected.log.gz");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sitescan"))
+        .args(["slam2d", &log.to_string_lossy(), "--hector", "--out"])
+        .arg(&mcap)
+        .output()
+        .expect("sitescan runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (_server, port) = start_serve(&mcap, &["--rate", "40"]);
+    let url = format!("ws://127.0.0.1:{port}");
+
+    let mut h = harness("simulated demo site (stepped)");
+    h.get_by_label("Floor plan & drone").click();
+    h.run_steps(2);
+    // File > Connect to robot…, as an inspector connects.
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Connect to robot…").click();
+    h.run_steps(2);
+    h.state_mut().open_connect_dialog(&url);
+    h.run_steps(1);
+    h.get_by_label("Connect").click();
+    h.run_steps(2);
+    wait_for(
+        &mut h,
+        Duration::from_secs(60),
+        "the robot's first map",
+        |a| a.panels.floor_plan.shows_link_map(),
+    );
+    let first = h.state().panels.floor_plan.latest.clone().expect("a view");
+    assert!(first.source.contains(&url), "{}", first.source);
+    assert!(first.source.contains("/map"), "{}", first.source);
+    assert_eq!(first.explored_fraction, None, "a robot's map has no truth");
+    assert!(h.query_by_label_contains("live: the robot's map").is_some());
+    // The map grows and the trail follows the robot.
+    wait_for(&mut h, Duration::from_secs(60), "the map grown", |a| {
+        a.panels.floor_plan.latest.as_ref().is_some_and(|v| {
+            known_cells(v) > known_cells(&first) * 3 / 2
+                && v.walked_in_map.len() > first.walked_in_map.len()
+        })
+    });
+    let view = h.state().panels.floor_plan.latest.clone().expect("a view");
+    assert!(
+        !view.frontiers_in_map.is_empty(),
+        "a map in the making has frontiers"
+    );
+    let robot = Point2::from(view.map_from_robot.translation.vector);
+    let last = *view.walked_in_map.last().expect("a trail");
+    assert!(
+        (robot - last).norm() < 0.1,
+        "the robot {robot} at its trail's end {last}"
+    );
+
+    // The drone's goal by a click, on the map as it is now.
+    wait_for_roadmap(&mut h);
+    let goal = farthest_roadmap_point(&h, view.start_in_map);
+    let at = h.state().panels.floor_plan.screen_of(goal).expect("drawn");
+    crate::ui_workstation::click_at(&mut h, at);
+    wait_for_drone_path(&mut h);
+    let panel = &h.state().panels.floor_plan;
+    match panel.drone.as_ref().and_then(|d| d.path.as_ref()) {
+        Some(Ok(p)) => {
+            let safety = UavPathParams::default().safety_radius_m;
+            assert!(p.min_clearance_m >= safety, "{} m", p.min_clearance_m);
+        }
+        other => panic!("no path: {:?}", other.map(|r| r.as_ref().err())),
+    }
+    // A later map keeps the inspector's goal.
+    let clicked_on = panel.latest.as_ref().map_or(0, known_cells);
+    let goal_in_map = panel.drone_goal_in_map;
+    assert!(goal_in_map.is_some());
+    wait_for(&mut h, Duration::from_secs(60), "a later map", |a| {
+        a.panels
+            .floor_plan
+            .latest
+            .as_ref()
+            .is_some_and(|v| known_cells(v) > clicked_on)
+    });
+    assert_eq!(h.state().panels.floor_plan.drone_goal_in_map, goal_in_map);
+    h.run_steps(2);
+    let image = h.render().expect("renders");
+    let picture = concat!(env!("CARGO_MANIFEST_DIR"), "/../target/floor_plan_link.png");
     image.save(picture).expect("the picture is written");
     std::fs::remove_dir_all(&dir).expect("the temporary folder goes");
 }

@@ -91,38 +91,61 @@ fn worst_step(estimate: &[Pose2], reference: &[Pose2]) -> Option<WorstStep> {
         .max_by(|a, b| (a.trans_m + a.rot_deg / 10.0).total_cmp(&(b.trans_m + b.rot_deg / 10.0)))
 }
 
+/// With `--out`, the map is published every this many scans as the SLAM goes (and at the
+/// end), so that a served recording shows it grow; 20 scans: 15 maps on freiburg-101, 46 on
+/// intel.
+const MAP_EVERY_SCANS: usize = 20;
+
 /// What a run of either pipeline leaves: the poses, the map, the loops it closed.
 struct SlamResult {
     poses: Vec<StampedPose2>,
     grid: OccupancyGrid,
+    /// The maps published on the way (every [`MAP_EVERY_SCANS`]), when asked for.
+    growing: Vec<OccupancyGrid>,
+    /// Time spent making those maps, seconds (not the SLAM's own).
+    growing_s: f64,
     used_odometry: bool,
     loop_closures: usize,
 }
 
-fn run_slam(log: &LaserLog, params: &SlamParams, hector: bool) -> SlamResult {
-    let scans = log.scans.iter().zip(&log.odometry);
+fn run_slam(log: &LaserLog, params: &SlamParams, hector: bool, keep_growing: bool) -> SlamResult {
+    let scans = log.scans.iter().zip(&log.odometry).enumerate();
+    let (mut growing, mut growing_s) = (Vec::new(), 0.0);
+    let mut snapshot = |k: usize, grid: &dyn Fn() -> OccupancyGrid| {
+        if keep_growing && (k + 1).is_multiple_of(MAP_EVERY_SCANS) {
+            let clock = Instant::now();
+            growing.push(grid());
+            growing_s += clock.elapsed().as_secs_f64();
+        }
+    };
     if hector {
         let mut slam = HectorSlam::new(params.clone());
         slam.set_robot_from_laser(log.robot_from_laser);
-        for (scan, odom) in scans {
+        for (k, (scan, odom)) in scans {
             slam.update(scan, *odom);
+            snapshot(k, &|| slam.occupancy_grid());
         }
         SlamResult {
             poses: slam.poses().to_vec(),
             grid: slam.occupancy_grid(),
+            growing,
+            growing_s,
             used_odometry: slam.used_odometry(),
             loop_closures: 0,
         }
     } else {
         let mut slam = GraphSlam::new(params.clone());
         slam.set_robot_from_laser(log.robot_from_laser);
-        for (scan, odom) in scans {
+        for (k, (scan, odom)) in scans {
             slam.update(scan, *odom);
+            snapshot(k, &|| slam.occupancy_grid());
         }
         slam.optimize();
         SlamResult {
             poses: slam.poses(),
             grid: slam.occupancy_grid(),
+            growing,
+            growing_s,
             used_odometry: slam.used_odometry(),
             loop_closures: slam.loop_closures(),
         }
@@ -139,8 +162,8 @@ pub fn run(
     let log = read_log(file)?;
     let params = SlamParams::default();
     let started = Instant::now();
-    let result = run_slam(&log, &params, hector);
-    let elapsed_s = started.elapsed().as_secs_f64();
+    let result = run_slam(&log, &params, hector, out.is_some());
+    let elapsed_s = started.elapsed().as_secs_f64() - result.growing_s;
     let grid = result.grid;
     let estimate: Vec<Pose2> = result.poses.iter().map(|p| p.world_from_robot).collect();
 
@@ -161,7 +184,7 @@ pub fn run(
         write_map_png(&grid, &estimate, path)?;
     }
     if let Some(path) = out {
-        write_mcap(&result.poses, &grid, path)?;
+        write_mcap(&result.poses, &result.growing, &grid, path)?;
     }
     Ok(Slam2dReport {
         input: file.display().to_string(),
@@ -353,10 +376,17 @@ fn write_map_png(grid: &OccupancyGrid, path_in_map: &[Pose2], out: &Path) -> any
     picture.write(out)
 }
 
-/// `/slam_out_pose` per scan and the final `/map`, as hector_mapping publishes them.
-fn write_mcap(poses: &[StampedPose2], grid: &OccupancyGrid, out: &Path) -> anyhow::Result<()> {
+/// `/slam_out_pose` per scan and `/map` as hector_mapping publishes them: the maps made on the
+/// way (each stamped with its last scan) and the final one, in time order.
+fn write_mcap(
+    poses: &[StampedPose2],
+    growing: &[OccupancyGrid],
+    grid: &OccupancyGrid,
+    out: &Path,
+) -> anyhow::Result<()> {
     let mut writer =
         McapWriter::create(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut maps = growing.iter().chain(std::iter::once(grid)).peekable();
     for p in poses {
         let msg = Message::Pose(PoseStamped {
             stamp: p.stamp,
@@ -364,8 +394,13 @@ fn write_mcap(poses: &[StampedPose2], grid: &OccupancyGrid, out: &Path) -> anyho
             pose: pose3_from_pose2(&p.world_from_robot, 0.0),
         });
         writer.write("/slam_out_pose", p.stamp, &msg)?;
+        while let Some(map) = maps.next_if(|m| m.stamp <= p.stamp) {
+            writer.write("/map", map.stamp, &Message::OccupancyGrid(map.clone()))?;
+        }
     }
-    writer.write("/map", grid.stamp, &Message::OccupancyGrid(grid.clone()))?;
+    for map in maps {
+        writer.write("/map", map.stamp, &Message::OccupancyGrid(map.clone()))?;
+    }
     writer.finish()?;
     Ok(())
 }

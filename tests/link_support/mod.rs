@@ -5,7 +5,7 @@
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{TcpListener, TcpStream};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStderr, ChildStdout, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
 use std::time::Duration;
@@ -274,4 +274,20 @@ pub fn topic_counts(report: &serde_json::Value) -> std::collections::BTreeMap<St
                 .collect()
         })
         .unwrap_or_default()
+}
+
+/// Starts `sitescan serve FILE` on a free loopback port (extra args appended).
+pub fn start_serve(file: &Path, extra: &[&str]) -> (Proc, u16) {
+    let mut cmd = sitescan();
+    cmd.arg("serve")
+        .arg(file)
+        .args(["--listen", "127.0.0.1:0"])
+        .args(extra);
+    let server = Proc::spawn(cmd);
+    let (port, seen) = server.wait_line(Duration::from_secs(30), |l| {
+        l.strip_prefix("sitescan serve: listening on ws://127.0.0.1:")
+            .and_then(|p| p.trim().parse::<u16>().ok())
+    });
+    let port = port.unwrap_or_else(|| panic!("sitescan serve did not start: {seen:#?}"));
+    (server, port)
 }

@@ -3,7 +3,9 @@
 //!
 //! Owns [`LinkFeed`]: the robot's latest state as the panels show it (pose, planned path, plan,
 //! scaffolds, mission state, acknowledgements, robot commands) and the map and BEV that the
-//! workstation builds itself from the registered clouds (a robot streams clouds, not its map).
+//! workstation builds itself from the registered clouds (a robot streams clouds, not its map),
+//! and the floor plan of a robot that publishes a 2D map (`/map`, e.g. hector_mapping) with the
+//! trail of its poses.
 //! The robot's mission is the authority: scaffolds, plan and state are what it published, and a
 //! command from the panels shows as pending until the robot acknowledges it. What the link
 //! does (sockets, retries, reconnection, recording) is `crate::link::client`.
@@ -22,9 +24,13 @@ use sitescan_core::map::VoxelMap;
 use sitescan_core::mission::{Action, MissionConfig, MissionRoi, MissionState, OperatorCommand};
 use sitescan_core::plan::Viewpoint;
 use sitescan_core::scaffold::Scaffold;
-use sitescan_core::types::{PointCloud, Pose2, RobotCommand, pose2_from_pose3};
+use sitescan_core::types::{
+    OccupancyGrid, PointCloud, Pose2, RobotCommand, Time, pose2_from_pose3,
+};
 
 use super::live::{BevFrame, Control, ScaffoldRow, Update, map_points_since, state_name};
+use super::panels::floor_plan::{LIVE, map_view};
+use crate::explore::ExploreView;
 use crate::link::{ClientOptions, LinkClient, LinkEvent, LinkMessage, LinkStats, Payload};
 
 /// Updates go to the UI this often (the panels redraw at most this fast from a link).
@@ -36,6 +42,79 @@ const BEV_PERIOD: Duration = Duration::from_secs(1);
 const ROI_WAIT: Duration = Duration::from_secs(3);
 /// Clouds held while waiting for the region, at most (the oldest go first).
 const MAX_HELD_CLOUDS: usize = 50;
+/// The floor plan gets the robot's 2D map and trail at most this often.
+const FLOOR_PLAN_PERIOD: Duration = Duration::from_millis(500);
+/// The trail keeps a pose once the robot is this far from the last one kept (metres).
+const TRAIL_STEP_M: f64 = 0.05;
+
+/// A 2D map the robot publishes, and the trail of its poses.
+#[derive(Default)]
+struct FloorPlanFeed {
+    /// The newest grid, its topic, and its frontiers (made once per grid).
+    map: Option<(String, OccupancyGrid, Vec<Point2<f64>>)>,
+    trail_in_map: Vec<Point2<f64>>,
+    /// The stamps of the first and the latest pose (the robot's own clock), seconds.
+    pose_stamps_s: Option<(f64, f64)>,
+    /// Whether a grid or a pose came since the last view, and when that was sent.
+    changed: bool,
+    sent_at: Option<Instant>,
+}
+
+impl FloorPlanFeed {
+    fn on_pose(&mut self, pose: &Pose2, stamp: Time) {
+        let t = stamp.as_secs_f64();
+        let first = self.pose_stamps_s.map_or(t, |(first, _)| first);
+        self.pose_stamps_s = Some((first, t));
+        let p = Point2::from(pose.translation.vector);
+        if self
+            .trail_in_map
+            .last()
+            .is_none_or(|q| (p - q).norm() >= TRAIL_STEP_M)
+        {
+            self.trail_in_map.push(p);
+            self.changed |= self.map.is_some();
+        }
+    }
+
+    fn on_map(&mut self, topic: &str, grid: OccupancyGrid) {
+        self.map = Some((topic.to_string(), grid, Vec::new()));
+        self.changed = true;
+    }
+
+    /// The floor plan's view, when something changed and it is due.
+    fn view(&mut self, url: &str, pose: Option<Pose2>) -> Option<ExploreView> {
+        let due = self
+            .sent_at
+            .is_none_or(|at| at.elapsed() >= FLOOR_PLAN_PERIOD);
+        if !self.changed || !due {
+            return None;
+        }
+        let (topic, grid, _) = self.map.as_ref()?;
+        let mut view = map_view(
+            format!(
+                "robot at {url}: {topic}, {} trail points",
+                self.trail_in_map.len()
+            ),
+            grid.clone(),
+            &self.trail_in_map,
+            pose,
+            self.pose_stamps_s
+                .map_or(0.0, |(first, last)| (last - first).max(0.0)),
+            LIVE,
+        );
+        // The frontiers of a grid are made once (they only change with it).
+        if let Some((_, _, frontiers)) = self.map.as_mut() {
+            if frontiers.is_empty() {
+                frontiers.clone_from(&view.frontiers_in_map);
+            } else {
+                view.frontiers_in_map.clone_from(frontiers);
+            }
+        }
+        self.changed = false;
+        self.sent_at = Some(Instant::now());
+        Some(view)
+    }
+}
 
 /// The link's view for the status bar and the panels.
 #[derive(Debug, Clone)]
@@ -69,6 +148,7 @@ pub struct LinkFeed {
     robot_commands: Vec<RobotCommand>,
     /// Operator commands sent, by id: what the log says when the robot answers.
     sent: Vec<(String, String)>,
+    floor_plan: FloorPlanFeed,
 }
 
 impl LinkFeed {
@@ -100,6 +180,7 @@ impl LinkFeed {
             acks: Vec::new(),
             robot_commands: Vec::new(),
             sent: Vec::new(),
+            floor_plan: FloorPlanFeed::default(),
         }
     }
 
@@ -187,8 +268,18 @@ impl LinkFeed {
                 self.add_cloud(cloud);
             }
             (Payload::Ros(Message::Odometry(odom)), _) => {
-                self.pose = Some(pose2_from_pose3(&odom.frame_from_child));
+                let pose = pose2_from_pose3(&odom.frame_from_child);
+                self.floor_plan.on_pose(&pose, odom.stamp);
+                self.pose = Some(pose);
                 self.speed_mps = odom.twist.linear_mps.xy().norm();
+            }
+            (Payload::Ros(Message::Pose(p)), Some(Role::Odometry)) => {
+                let pose = pose2_from_pose3(&p.pose);
+                self.floor_plan.on_pose(&pose, p.stamp);
+                self.pose = Some(pose);
+            }
+            (Payload::Ros(Message::OccupancyGrid(grid)), _) => {
+                self.floor_plan.on_map(&m.topic, grid);
             }
             (Payload::Json(v), _) => self.on_json(&m.topic, &v),
             _ => {}
@@ -356,6 +447,7 @@ impl LinkFeed {
                 stats: self.client.stats(),
             }),
             replay: None,
+            floor_plan: self.floor_plan.view(&self.url, self.pose),
         }
     }
 }
@@ -390,5 +482,50 @@ pub fn worker(
             return;
         }
         wake();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sitescan_core::types::Pose3;
+
+    fn pose_at(x: f64) -> Pose2 {
+        Pose2::new(nalgebra::Vector2::new(x, 0.0), 0.0)
+    }
+
+    #[test]
+    fn the_floor_plan_gets_a_view_once_a_map_came_with_a_thinned_trail_and_the_robots_clock() {
+        let mut feed = FloorPlanFeed::default();
+        for (k, x) in [0.0, 0.01, 0.02, 0.06, 0.2].into_iter().enumerate() {
+            feed.on_pose(&pose_at(x), Time::from_secs_f64(100.0 + k as f64));
+        }
+        assert!(
+            feed.view("ws://robot", Some(pose_at(0.2))).is_none(),
+            "no map yet"
+        );
+        let mut grid = OccupancyGrid::unknown("map", 0.05, 40, 40, Pose3::identity());
+        grid.data[0] = OccupancyGrid::FREE;
+        feed.on_map("/map", grid.clone());
+        let view = feed
+            .view("ws://robot", Some(pose_at(0.2)))
+            .expect("a map came");
+        assert_eq!(view.grid, grid);
+        assert_eq!(view.stop_reason, Some(LIVE));
+        // Poses closer than TRAIL_STEP_M to the last one kept are left out.
+        let xs: Vec<f64> = view.walked_in_map.iter().map(|p| p.x).collect();
+        assert_eq!(xs, vec![0.0, 0.06, 0.2]);
+        assert_eq!(view.start_in_map, Point2::origin());
+        assert!((view.t_s - 4.0).abs() < 1e-9, "{}", view.t_s);
+        assert!(view.source.contains("ws://robot") && view.source.contains("/map"));
+        // Nothing new, or too soon after the last view: no view.
+        assert!(feed.view("ws://robot", None).is_none());
+        feed.on_pose(&pose_at(1.0), Time::from_secs_f64(105.0));
+        assert!(feed.view("ws://robot", None).is_none(), "not due yet");
+        feed.sent_at = Instant::now().checked_sub(FLOOR_PLAN_PERIOD);
+        assert_eq!(
+            feed.view("ws://robot", None).map(|v| v.walked_in_map.len()),
+            Some(4)
+        );
     }
 }

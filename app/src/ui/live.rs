@@ -25,6 +25,7 @@ use sitescan_core::types::{Pose2, RobotCommand};
 
 use super::link_feed::{self, LinkFeed, LinkStatus};
 use super::replay::{self, ReplayFeed, ReplayStatus};
+use crate::explore::ExploreView;
 use crate::renderer::GpuPoint;
 use sitescan_core::closed_loop::{ClosedLoop, ClosedLoopConfig, LoopStep};
 
@@ -183,6 +184,9 @@ pub struct Update {
     pub link: Option<LinkStatus>,
     /// The timeline of a recording under review (None for live sources).
     pub replay: Option<ReplayStatus>,
+    /// The robot's own 2D map and trail for the floor plan (a robot over the link that
+    /// publishes one; None when nothing new came).
+    pub floor_plan: Option<ExploreView>,
 }
 
 /// The closed loop and what of it was published already.
@@ -330,6 +334,7 @@ impl<'a> Driver<'a> {
             done: self.closed_loop.is_done(),
             link: None,
             replay: None,
+            floor_plan: None,
         }
     }
 }

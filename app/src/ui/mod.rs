@@ -480,7 +480,10 @@ impl WorkstationApp {
     pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         let frame_started = Instant::now();
-        for update in self.source.poll() {
+        for mut update in self.source.poll() {
+            if let Some(floor_plan) = update.floor_plan.take() {
+                self.panels.floor_plan.show_link_map(floor_plan);
+            }
             self.view.apply(update);
         }
         self.shortcuts(&ctx);

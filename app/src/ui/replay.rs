@@ -594,6 +594,7 @@ impl ReplayFeed {
                 samples,
                 error: self.error.clone(),
             }),
+            floor_plan: None,
         })
     }
 }

@@ -25,7 +25,7 @@ mod image;
 mod workers;
 
 use image::{GridGeometry, grid_image};
-pub use workers::{DronePath, DronePlan, RECORDED};
+pub use workers::{DronePath, DronePlan, LIVE, RECORDED, map_view};
 use workers::{explore_worker, plan, read_map};
 
 /// The roadmap is redrawn at most this often while the map grows (wall-clock seconds).
@@ -85,6 +85,9 @@ pub struct FloorPlanPanel {
     /// Where the map was drawn last frame (grid geometry, image rectangle): tests click by it.
     #[serde(skip)]
     last_placement: Option<(GridGeometry, Rect)>,
+    /// The newest map of a robot over the live link (shown unless the inspector chose another).
+    #[serde(skip)]
+    pub link_view: Option<ExploreView>,
 }
 
 impl Default for FloorPlanPanel {
@@ -108,6 +111,7 @@ impl Default for FloorPlanPanel {
             error: None,
             file_pick: None,
             last_placement: None,
+            link_view: None,
         }
     }
 }
@@ -163,6 +167,47 @@ impl FloorPlanPanel {
             speed: Arc::new(AtomicU64::new(0)),
         });
         self.latest = None;
+        self.drone = None;
+        self.drone_goal_in_map = None;
+        self.error = None;
+        self.planning = None;
+    }
+
+    /// A robot's map over the live link ([`LIVE`]): shown, keeping the drone's goal, while the
+    /// panel shows the link's map or nothing; kept for the "robot's map" button while the
+    /// inspector looks at an exploration or a file.
+    pub fn show_link_map(&mut self, view: ExploreView) {
+        let showing_link = self
+            .latest
+            .as_ref()
+            .is_none_or(|v| v.stop_reason == Some(LIVE));
+        if self.worker.is_none() && showing_link {
+            // Only a new grid is a new version (a new picture and roadmap); a pose moves the
+            // robot and its trail.
+            let same_grid = self.latest.as_ref().is_some_and(|v| v.grid == view.grid);
+            self.latest = Some(view.clone());
+            if !same_grid {
+                self.version += 1;
+            }
+        }
+        self.link_view = Some(view);
+    }
+
+    /// Whether the panel shows the map of a robot over the link.
+    pub fn shows_link_map(&self) -> bool {
+        self.latest
+            .as_ref()
+            .is_some_and(|v| v.stop_reason == Some(LIVE))
+    }
+
+    /// Back to the robot's map from an exploration or a file (which stops).
+    fn follow_link(&mut self) {
+        let Some(view) = self.link_view.clone() else {
+            return;
+        };
+        self.worker = None;
+        self.latest = Some(view);
+        self.version += 1;
         self.drone = None;
         self.drone_goal_in_map = None;
         self.error = None;
@@ -337,6 +382,15 @@ impl FloorPlanPanel {
             {
                 self.pick_map();
             }
+            if self.link_view.is_some()
+                && !self.shows_link_map()
+                && ui
+                    .button("robot's map")
+                    .on_hover_text("back to the map the robot on the link publishes")
+                    .clicked()
+            {
+                self.follow_link();
+            }
             ui.separator();
             ui.label("pace");
             let before = self.speed;
@@ -372,6 +426,7 @@ impl FloorPlanPanel {
                 None => "stopped".to_string(),
                 Some("no_reachable_frontier") => "done: no reachable frontier left".to_string(),
                 Some(RECORDED) => "recorded map".to_string(),
+                Some(LIVE) => "live: the robot's map".to_string(),
                 Some(r) => format!("stopped: {r}"),
             };
             ui.label(RichText::new(state).strong());

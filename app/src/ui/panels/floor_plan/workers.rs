@@ -19,6 +19,8 @@ use crate::explore::{ExploreSession, ExploreView, Mapping, building};
 
 /// The stop reason of a view read from a recording.
 pub const RECORDED: &str = "recorded";
+/// The stop reason of a view of a robot's own map over the live link (it goes on).
+pub const LIVE: &str = "live";
 
 /// A view is sent this often (simulated seconds).
 const VIEW_EVERY_S: f64 = 0.5;
@@ -160,9 +162,7 @@ const RECORDED_FRONTIER_TILE_M: f64 = 2.0;
 const RECORDED_FRONTIER_CELLS: usize = 5;
 
 /// The last occupancy grid of a recording (MCAP or bag; `/map` of `sitescan slam2d --out`)
-/// and the robot's poses on its odometry topic (`/slam_out_pose`), as a view; the frontiers are
-/// the grid's own (free cells beside unknown ones), one per 2 m square with unknown area worth
-/// a look.
+/// and the robot's poses on its odometry topic (`/slam_out_pose`), as a view ([`map_view`]).
 pub fn read_map(path: &std::path::Path) -> anyhow::Result<ExploreView> {
     let rec = Recording::open(path)?;
     let map_topic = rec
@@ -197,7 +197,6 @@ pub fn read_map(path: &std::path::Path) -> anyhow::Result<ExploreView> {
             path.display()
         )
     })?;
-    let at = |p: &Pose2| Point2::from(p.translation.vector);
     let t_s = match (stamps.first(), stamps.last()) {
         (Some(a), Some(b)) => (b.as_secs_f64() - a.as_secs_f64()).max(0.0),
         _ => 0.0,
@@ -206,26 +205,51 @@ pub fn read_map(path: &std::path::Path) -> anyhow::Result<ExploreView> {
         || path.display().to_string(),
         |n| n.to_string_lossy().into_owned(),
     );
-    Ok(ExploreView {
-        source: format!("{name}: {map_topic}, {} poses", poses.len()),
-        t_s,
-        frontiers_in_map: {
-            let p = ExploreParams::default();
-            open_frontiers(
-                &grid,
-                RECORDED_FRONTIER_TILE_M,
-                RECORDED_FRONTIER_CELLS,
-                p.gain_radius_m,
-                p.min_gain_m2,
-            )
-        },
+    let trail: Vec<Point2<f64>> = poses
+        .iter()
+        .map(|p| Point2::from(p.translation.vector))
+        .collect();
+    Ok(map_view(
+        format!("{name}: {map_topic}, {} poses", poses.len()),
         grid,
-        walked_in_map: poses.iter().map(at).collect(),
-        map_from_robot: poses.last().copied().unwrap_or_else(Pose2::identity),
-        start_in_map: poses.first().map_or_else(Point2::origin, at),
+        &trail,
+        poses.last().copied(),
+        t_s,
+        RECORDED,
+    ))
+}
+
+/// A map that comes from elsewhere (a recording, a robot over the link) as a view: `trail_in_map`
+/// the robot's positions, oldest first (the first is where it started: the drone takes off
+/// there), `pose` its latest; the frontiers are the grid's own (free cells beside unknown ones),
+/// one per 2 m square with unknown area worth a look.
+pub fn map_view(
+    source: String,
+    grid: OccupancyGrid,
+    trail_in_map: &[Point2<f64>],
+    pose: Option<Pose2>,
+    t_s: f64,
+    stop_reason: &'static str,
+) -> ExploreView {
+    let p = ExploreParams::default();
+    let frontiers_in_map = open_frontiers(
+        &grid,
+        RECORDED_FRONTIER_TILE_M,
+        RECORDED_FRONTIER_CELLS,
+        p.gain_radius_m,
+        p.min_gain_m2,
+    );
+    ExploreView {
+        source,
+        t_s,
+        frontiers_in_map,
+        grid,
+        walked_in_map: trail_in_map.to_vec(),
+        map_from_robot: pose.unwrap_or_else(Pose2::identity),
+        start_in_map: trail_in_map.first().copied().unwrap_or_else(Point2::origin),
         goal_frontier_in_map: None,
         explored_fraction: None,
         collisions: None,
-        stop_reason: Some(RECORDED),
-    })
+        stop_reason: Some(stop_reason),
+    }
 }
