@@ -157,21 +157,8 @@ fn a_slam2d_recording_opens_in_the_floor_plan_and_the_drone_gets_a_path_on_it() 
     assert!(!view.frontiers_in_map.is_empty());
     assert_eq!(view.explored_fraction, None, "a recording has no truth");
     assert!(h.query_by_label_contains("recorded map").is_some());
-    wait_for_roadmap(&mut h);
-    // A roadmap point far from the start: the drone's goal.
-    let goal = farthest_roadmap_point(&h, view.start_in_map);
-    let at = h.state().panels.floor_plan.screen_of(goal).expect("drawn");
-    crate::ui_workstation::click_at(&mut h, at);
-    wait_for_drone_path(&mut h);
-    let panel = &h.state().panels.floor_plan;
-    match panel.drone.as_ref().and_then(|d| d.path.as_ref()) {
-        Some(Ok(p)) => {
-            let safety = UavPathParams::default().safety_radius_m;
-            assert!(p.min_clearance_m >= safety, "{} m", p.min_clearance_m);
-            assert!(p.length_m > 5.0, "{} m", p.length_m);
-        }
-        other => panic!("no path: {:?}", other.map(|r| r.as_ref().err())),
-    }
+    let length_m = click_a_safe_drone_path(&mut h, view.start_in_map);
+    assert!(length_m > 5.0, "{length_m} m");
     h.run_steps(2);
     let image = h.render().expect("renders");
     let picture = concat!(
@@ -180,6 +167,25 @@ fn a_slam2d_recording_opens_in_the_floor_plan_and_the_drone_gets_a_path_on_it() 
     );
     image.save(picture).expect("the picture is written");
     std::fs::remove_dir_all(&dir).expect("the temporary folder goes");
+}
+
+/// Waits for the roadmap, clicks the point of it farthest from `start` as the drone's goal and
+/// checks the path it gets keeps the safety radius; its length, metres.
+fn click_a_safe_drone_path(h: &mut Harness<'static, WorkstationApp>, start: Point2<f64>) -> f64 {
+    wait_for_roadmap(h);
+    let goal = farthest_roadmap_point(h, start);
+    let at = h.state().panels.floor_plan.screen_of(goal).expect("drawn");
+    crate::ui_workstation::click_at(h, at);
+    wait_for_drone_path(h);
+    let panel = &h.state().panels.floor_plan;
+    match panel.drone.as_ref().and_then(|d| d.path.as_ref()) {
+        Some(Ok(p)) => {
+            let safety = UavPathParams::default().safety_radius_m;
+            assert!(p.min_clearance_m >= safety, "{} m", p.min_clearance_m);
+            p.length_m
+        }
+        other => panic!("no path: {:?}", other.map(|r| r.as_ref().err())),
+    }
 }
 
 /// Known cells of a view's grid (free or occupied).
@@ -253,19 +259,8 @@ fn the_floor_plan_follows_the_map_a_robot_publishes_over_the_link() {
     );
 
     // The drone's goal by a click, on the map as it is now.
-    wait_for_roadmap(&mut h);
-    let goal = farthest_roadmap_point(&h, view.start_in_map);
-    let at = h.state().panels.floor_plan.screen_of(goal).expect("drawn");
-    crate::ui_workstation::click_at(&mut h, at);
-    wait_for_drone_path(&mut h);
+    click_a_safe_drone_path(&mut h, view.start_in_map);
     let panel = &h.state().panels.floor_plan;
-    match panel.drone.as_ref().and_then(|d| d.path.as_ref()) {
-        Some(Ok(p)) => {
-            let safety = UavPathParams::default().safety_radius_m;
-            assert!(p.min_clearance_m >= safety, "{} m", p.min_clearance_m);
-        }
-        other => panic!("no path: {:?}", other.map(|r| r.as_ref().err())),
-    }
     // A later map keeps the inspector's goal.
     let clicked_on = panel.latest.as_ref().map_or(0, known_cells);
     let goal_in_map = panel.drone_goal_in_map;
