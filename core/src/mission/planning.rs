@@ -34,6 +34,19 @@ const KEEP_TARGET_SLACK_M: f64 = 3.0;
 /// metres farther that starts a better tour, never for one across the site.
 const NEAR_FACTOR: f64 = 1.5;
 const NEAR_SLACK_M: f64 = 3.0;
+/// Frontiers this near the robot (straight line) are weighed against the tour before it
+/// leaves: one that costs less to visit now than anywhere later in the tour is visited now.
+/// 15 m: what the robot sees round a corner from a viewpoint; farther frontiers are left to the
+/// exploration after the tour, or to the sweeps on the way that often see them.
+const LOCAL_FRONTIER_M: f64 = 15.0;
+/// Local frontiers weighed are at least this far apart (one per pocket of unknown ground)...
+const FRONTIER_SPACING_M: f64 = 3.0;
+/// ... and at most this many, nearest first (each is a search on the grid).
+const MAX_LOCAL_FRONTIERS: usize = 6;
+/// A frontier is visited before the tour goes on only when that saves at least this much
+/// against its cheapest place later in the tour. 5 m: the later place is a guess (the
+/// frontier may be seen on the way, the tour change), so the saving must be clear.
+const FRONTIER_NOW_SAVING_M: f64 = 5.0;
 
 /// Where the robot is walking to.
 #[derive(Debug, Clone, PartialEq)]
@@ -67,6 +80,9 @@ pub(super) struct TourPlan {
     pub all: Vec<Viewpoint>,
     pub uncovered: Vec<Uncovered>,
     pub tour_length_m: f64,
+    /// A frontier near the robot to explore before the tour goes on: cheaper now, on the way,
+    /// than anywhere later (only with [`TourOrder::Planned`]; see [`frontier_before_tour`]).
+    pub frontier_first: Option<Point2<f64>>,
 }
 
 impl Mission {
@@ -126,17 +142,27 @@ impl Mission {
             .copied()
             .collect();
         let field = CostField::new(grid, &self.config.path_cost);
-        let points: Vec<Point2<f64>> = todo.iter().map(|v| v.position_in_map).collect();
-        let matrix = distance_matrix(&field, robot, &points)?;
+        let mut points: Vec<Point2<f64>> = todo.iter().map(|v| v.position_in_map).collect();
         if self.config.tour_order == TourOrder::NearestFirst {
+            let matrix = distance_matrix(&field, robot, &points)?;
             let tour = nearest_first(&matrix);
             return Ok(TourPlan {
                 tour: tour.order.iter().map(|&i| todo[i]).collect(),
                 all: plan.viewpoints,
                 uncovered: plan.uncovered,
                 tour_length_m: tour.length_m,
+                frontier_first: None,
             });
         }
+        // The local frontiers go into the same searches, after the viewpoints.
+        let frontiers = if todo.is_empty() {
+            Vec::new()
+        } else {
+            self.local_frontiers(robot)?
+        };
+        points.extend(&frontiers);
+        let all_points = distance_matrix(&field, robot, &points)?;
+        let matrix = all_points.leading(todo.len() + 1);
         let mut tour = near_first_tour(&matrix);
         let same = |v: &Viewpoint, h: &Viewpoint| {
             v.scaffold_id == h.scaffold_id
@@ -150,11 +176,14 @@ impl Mission {
                 tour = kept;
             }
         }
+        let frontier_first =
+            frontier_before_tour(&all_points, &tour.order, todo.len()).map(|j| frontiers[j]);
         Ok(TourPlan {
             tour: tour.order.iter().map(|&i| todo[i]).collect(),
             all: plan.viewpoints,
             uncovered: plan.uncovered,
             tour_length_m: tour.length_m,
+            frontier_first,
         })
     }
 
@@ -212,10 +241,41 @@ impl Mission {
 
     /// The nearest reachable frontier not explored before (see the module doc).
     pub(super) fn frontier(&self, robot: Point2<f64>) -> Result<Option<Point2<f64>>, PlanError> {
+        Ok(self
+            .frontier_cells(robot)?
+            .into_iter()
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, p)| p))
+    }
+
+    /// Up to [`MAX_LOCAL_FRONTIERS`] frontier cells within [`LOCAL_FRONTIER_M`] of the robot,
+    /// nearest first, each at least [`FRONTIER_SPACING_M`] from those before it.
+    fn local_frontiers(&self, robot: Point2<f64>) -> Result<Vec<Point2<f64>>, PlanError> {
+        let mut near: Vec<(f64, Point2<f64>)> = self
+            .frontier_cells(robot)?
+            .into_iter()
+            .filter(|(d, _)| *d <= LOCAL_FRONTIER_M)
+            .collect();
+        near.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut chosen: Vec<Point2<f64>> = Vec::new();
+        for (_, p) in near {
+            if chosen.len() == MAX_LOCAL_FRONTIERS {
+                break;
+            }
+            if chosen.iter().all(|q| (q - p).norm() >= FRONTIER_SPACING_M) {
+                chosen.push(p);
+            }
+        }
+        Ok(chosen)
+    }
+
+    /// Every reachable frontier cell not explored before, with its straight-line distance from
+    /// the robot (see the module doc).
+    fn frontier_cells(&self, robot: Point2<f64>) -> Result<Vec<(f64, Point2<f64>)>, PlanError> {
         let grid = self.grid_ref()?;
         let reachable = grid.reachable_from(robot);
         let (cols, rows) = (grid.cols(), grid.rows());
-        let mut best: Option<(f64, Point2<f64>)> = None;
+        let mut cells = Vec::new();
         for (cell, _) in reachable.iter().enumerate().filter(|(_, r)| **r) {
             let (c, r) = grid.col_row(cell);
             let unknown_next = [
@@ -239,13 +299,48 @@ impl Mission {
             {
                 continue;
             }
-            let d = (p - robot).norm();
-            if best.is_none_or(|(bd, _)| d < bd) {
-                best = Some((d, p));
-            }
+            cells.push(((p - robot).norm(), p));
         }
-        Ok(best.map(|(_, p)| p))
+        Ok(cells)
     }
+}
+
+/// Which of the frontiers (nodes `viewpoints + 1 ..` of `matrix`, after the robot and the
+/// viewpoints) to explore before the tour's first viewpoint, if any: the one whose visit now
+/// (between the robot and the first viewpoint) costs at least [`FRONTIER_NOW_SAVING_M`] less
+/// than its cheapest place later in the tour (between two viewpoints, or after the last) and
+/// saves the most. Seed 0 explores only once every scaffold is scanned, and then walks back
+/// across the site to the pockets it left behind.
+fn frontier_before_tour(
+    matrix: &crate::plan::DistanceMatrix,
+    tour: &[usize],
+    viewpoints: usize,
+) -> Option<usize> {
+    let (&first, rest) = tour.split_first()?;
+    let node = |i: usize| i + 1;
+    let frontiers = matrix.nodes().saturating_sub(viewpoints + 1);
+    let mut best: Option<(f64, usize)> = None;
+    for j in 0..frontiers {
+        let f = viewpoints + 1 + j;
+        let insert = |a: usize, b: usize| matrix.get(a, f) + matrix.get(f, b) - matrix.get(a, b);
+        let now = insert(0, node(first));
+        if !now.is_finite() {
+            continue;
+        }
+        let mut later = tour
+            .last()
+            .map_or(f64::INFINITY, |&l| matrix.get(node(l), f));
+        let mut previous = first;
+        for &next in rest {
+            later = later.min(insert(node(previous), node(next)));
+            previous = next;
+        }
+        let saving = later - now;
+        if saving >= FRONTIER_NOW_SAVING_M && best.is_none_or(|(s, _)| saving > s) {
+            best = Some((saving, j));
+        }
+    }
+    best.map(|(_, j)| j)
 }
 
 /// The planner's tour, its first leg short: of the viewpoints about as near as the nearest
@@ -280,4 +375,56 @@ fn distance_to_segment_m(p: Point2<f64>, a: Point2<f64>, b: Point2<f64>) -> f64 
         0.0
     };
     (a + ab * t - p).norm()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::DistanceMatrix;
+
+    /// A symmetric matrix from its upper triangle, row by row (node 0 the robot).
+    fn symmetric(nodes: usize, upper: &[f64]) -> DistanceMatrix {
+        let mut length_m = vec![0.0; nodes * nodes];
+        let mut k = 0;
+        for a in 0..nodes {
+            for b in a + 1..nodes {
+                length_m[a * nodes + b] = upper[k];
+                length_m[b * nodes + a] = upper[k];
+                k += 1;
+            }
+        }
+        DistanceMatrix::from_lengths(nodes, length_m).expect("sizes agree")
+    }
+
+    #[test]
+    fn a_frontier_beside_the_robot_and_far_from_the_tour_is_explored_before_leaving() {
+        // Robot 0, viewpoint A (node 1) 20 m off, frontier F (node 2) 3 m from the robot and
+        // 22 m from A: 5 m more now, 22 m after A.
+        let m = symmetric(3, &[20.0, 3.0, 22.0]);
+        assert_eq!(frontier_before_tour(&m, &[0], 1), Some(0));
+        assert_eq!(m.leading(2).nodes(), 2);
+        assert_eq!(m.leading(2).get(0, 1), 20.0);
+    }
+
+    #[test]
+    fn a_frontier_on_the_tours_way_or_saving_little_waits_for_the_tour() {
+        // Viewpoints A (10 m) and B (20 m, 10 m past A); F 14 m off, 2 m from B: on the way.
+        let on_the_way = symmetric(4, &[10.0, 20.0, 14.0, 10.0, 9.0, 2.0]);
+        assert_eq!(frontier_before_tour(&on_the_way, &[0, 1], 2), None);
+        // A (10 m), B (10 m past A); F 5 m off and 8 m from both: 3 m more now, 6 m between
+        // A and B; a 3 m saving is no reason to change the plan.
+        let little = symmetric(4, &[10.0, 20.0, 5.0, 10.0, 8.0, 8.0]);
+        assert_eq!(frontier_before_tour(&little, &[0, 1], 2), None);
+        // The same F 9 m from B: its best place later costs 7 m, a 4 m saving; it waits.
+        let still = symmetric(4, &[10.0, 20.0, 5.0, 10.0, 8.0, 9.0]);
+        assert_eq!(frontier_before_tour(&still, &[0, 1], 2), None);
+        // F 14 m from A and from B: 9 m more now, 14 m at best later (after B): a 5 m saving
+        // is enough.
+        let behind = symmetric(4, &[10.0, 20.0, 5.0, 10.0, 14.0, 14.0]);
+        assert_eq!(frontier_before_tour(&behind, &[0, 1], 2), Some(0));
+        // Unreachable frontiers and empty tours give nothing.
+        let unreachable = symmetric(3, &[20.0, f64::INFINITY, f64::INFINITY]);
+        assert_eq!(frontier_before_tour(&unreachable, &[0], 1), None);
+        assert_eq!(frontier_before_tour(&little, &[], 2), None);
+    }
 }

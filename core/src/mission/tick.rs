@@ -5,9 +5,10 @@
 //! Owns the autonomy's transitions (and the teleop dead-man, checked on each tick). Choosing
 //! the next target, in order: the operator's goal; the initial scanning motion when nothing is
 //! known yet; with `survey_first`, the nearest frontier until, once, none is left (the region
-//! is mapped before the tour is planned over it); the first viewpoint of the tour (over the
-//! viewpoints of [`crate::plan::scan_points`] not scanned yet, a near first leg, the current
-//! target kept unless a tour is clearly shorter: `planning`); the nearest frontier; else
+//! is mapped before the tour is planned over it); a frontier near the robot that costs less to
+//! explore now than anywhere later in the tour (planned order only); the first viewpoint of the
+//! tour (over the viewpoints of [`crate::plan::scan_points`] not scanned yet, a near first leg,
+//! the current target kept unless a tour is clearly shorter: `planning`); the nearest frontier; else
 //! `Done` (or `Idle` while detected scaffolds wait for approval). A route is planned again
 //! when the map shows it blocked ([`crate::plan::first_blocked`]), when scaffolds appear or
 //! change status, and on `Replan`.
@@ -313,6 +314,20 @@ impl Mission {
         }
         let plan = self.tour_plan(origin, heading_to)?;
         self.planned = plan.all;
+        if let Some(f) = plan.frontier_first {
+            match self.path_from_robot(robot, f) {
+                Ok(path) => {
+                    let state = MissionState::Exploring { x_m: f.x, y_m: f.y };
+                    let why = format!(
+                        "{reason}; frontier at ({:.1}, {:.1}) m first: cheaper now than later in the tour",
+                        f.x, f.y
+                    );
+                    self.start_route(Target::Frontier(f), path, state, &why, out);
+                    return Ok(());
+                }
+                Err(_) => self.explored.push(f),
+            }
+        }
         if let Some(first) = plan.tour.first().copied() {
             let path = self.path_from_robot(robot, first.position_in_map)?;
             out.events.push(Event::PlanUpdated {

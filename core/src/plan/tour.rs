@@ -46,6 +46,16 @@ impl DistanceMatrix {
         self.length_m[a * self.nodes + b]
     }
 
+    /// The matrix of the first `nodes` nodes (the robot and the points before the others).
+    pub fn leading(&self, nodes: usize) -> DistanceMatrix {
+        let nodes = nodes.min(self.nodes);
+        let mut length_m = Vec::with_capacity(nodes * nodes);
+        for a in 0..nodes {
+            length_m.extend((0..nodes).map(|b| self.get(a, b)));
+        }
+        DistanceMatrix { nodes, length_m }
+    }
+
     /// Length of the open tour from the robot through `order` (point indices).
     pub fn tour_length_m(&self, order: &[usize]) -> f64 {
         let mut at = 0;
