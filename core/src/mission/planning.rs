@@ -2,9 +2,10 @@
 //! to scan, the path to a target, and the nearest frontier to explore.
 //!
 //! Owns [`Route`] and [`Target`] and the glue that calls [`crate::plan`]; not the algorithms.
-//! Exploration is deliberately simple (issue 5 allows it): the frontier is the nearest (by
-//! straight line) reachable traversable cell with an unknown 4-neighbour inside the ROI, not one
-//! walked to before.
+//! Exploration is deliberately simple (issue 5 allows it): a frontier is a reachable traversable
+//! cell with an unknown 4-neighbour inside the ROI, not near one walked to before; the robot
+//! explores the nearest (straight line) once the tour is empty, and before that only a frontier
+//! near it that the tour would reach later at a clearly higher cost ([`frontier_before_tour`]).
 
 use nalgebra::Point2;
 
