@@ -363,3 +363,36 @@ fn a_scan_from_the_place_of_another_scaffolds_viewpoint_counts_for_it() {
         run.states()
     );
 }
+
+#[test]
+fn a_pocket_of_unknown_ground_beside_the_robot_is_explored_before_it_walks_away_from_it() {
+    // A scaffold far on the seen side (x = -9); the ground is unseen beyond x = 1, beside the
+    // robot. Seed 0's order walks to the scaffold first and comes back for the pocket after.
+    let first_after_initial_scan = |tour_order: TourOrder| {
+        let config = MissionConfig {
+            tour_order,
+            ..config()
+        };
+        let mut run = Run::with_ground(config, &[(-9.0, 0.0)], 1.0);
+        run.run_until(60.0);
+        let first = run
+            .states()
+            .into_iter()
+            .find(|s| !matches!(s, MissionState::InitialScan | MissionState::Idle));
+        (first, run.visited(1))
+    };
+    let (planned, then_the_scaffold) = first_after_initial_scan(TourOrder::Planned);
+    assert!(
+        matches!(planned, Some(MissionState::Exploring { x_m, .. }) if x_m > 0.5),
+        "{planned:?}"
+    );
+    assert!(
+        then_the_scaffold,
+        "the scaffold is visited after the pocket"
+    );
+    let (seed0, _) = first_after_initial_scan(TourOrder::NearestFirst);
+    assert!(
+        matches!(seed0, Some(MissionState::Approaching { viewpoint }) if viewpoint.scaffold_id == 1),
+        "{seed0:?}"
+    );
+}
