@@ -127,21 +127,7 @@ fn a_slam2d_recording_opens_in_the_floor_plan_and_the_drone_gets_a_path_on_it() 
     let dir = std::env::temp_dir().join(format!("sitescan-floor-plan-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("a temporary folder");
     let mcap = dir.join("seattle.mcap");
-    let log = crate::common::shared_data("carmen/seattle-corrected.log.gz");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sitescan"))
-        .args([
-            "slam2d",
-            &log.to_string_lossy(),
-            "--out",
-            &mcap.to_string_lossy(),
-        ])
-        .output()
-        .expect("sitescan runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    slam2d_out("carmen/seattle-corrected.log.gz", &[], &mcap);
 
     let mut h = harness("simulated demo site (stepped)");
     h.get_by_label("Floor plan & drone").click();
@@ -188,6 +174,24 @@ fn click_a_safe_drone_path(h: &mut Harness<'static, WorkstationApp>, start: Poin
     }
 }
 
+/// `sitescan slam2d` on a log of ../shared/data (`rel`) with `extra` arguments, its MCAP to `out`.
+fn slam2d_out(rel: &str, extra: &[&str], out: &std::path::Path) {
+    let log = crate::common::shared_data(rel);
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_sitescan"))
+        .arg("slam2d")
+        .arg(&log)
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("sitescan runs");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
+
 /// Known cells of a view's grid (free or occupied).
 fn known_cells(view: &sitescan_workstation::explore::ExploreView) -> usize {
     view.grid.data.iter().filter(|&&v| v >= 0).count()
@@ -202,17 +206,7 @@ fn the_floor_plan_follows_the_map_a_robot_publishes_over_the_link() {
     let dir = std::env::temp_dir().join(format!("sitescan-floor-plan-link-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("a temporary folder");
     let mcap = dir.join("freiburg-101.mcap");
-    let log = crate::common::shared_data("carmen/freiburg-101-corrected.log.gz");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sitescan"))
-        .args(["slam2d", &log.to_string_lossy(), "--hector", "--out"])
-        .arg(&mcap)
-        .output()
-        .expect("sitescan runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    slam2d_out("carmen/freiburg-101-corrected.log.gz", &["--hector"], &mcap);
     let (_server, port) = start_serve(&mcap, &["--rate", "40"]);
     let url = format!("ws://127.0.0.1:{port}");
 

@@ -29,7 +29,7 @@ use sitescan_core::types::{
 };
 
 use super::live::{BevFrame, Control, ScaffoldRow, Update, map_points_since, state_name};
-use super::panels::floor_plan::{LIVE, map_view};
+use super::panels::floor_plan::{LIVE, grid_frontiers, map_view};
 use crate::explore::ExploreView;
 use crate::link::{ClientOptions, LinkClient, LinkEvent, LinkMessage, LinkStats, Payload};
 
@@ -77,7 +77,8 @@ impl FloorPlanFeed {
     }
 
     fn on_map(&mut self, topic: &str, grid: OccupancyGrid) {
-        self.map = Some((topic.to_string(), grid, Vec::new()));
+        let frontiers = grid_frontiers(&grid);
+        self.map = Some((topic.to_string(), grid, frontiers));
         self.changed = true;
     }
 
@@ -89,27 +90,20 @@ impl FloorPlanFeed {
         if !self.changed || !due {
             return None;
         }
-        let (topic, grid, _) = self.map.as_ref()?;
-        let mut view = map_view(
+        let (topic, grid, frontiers) = self.map.as_ref()?;
+        let view = map_view(
             format!(
                 "robot at {url}: {topic}, {} trail points",
                 self.trail_in_map.len()
             ),
             grid.clone(),
+            frontiers.clone(),
             &self.trail_in_map,
             pose,
             self.pose_stamps_s
                 .map_or(0.0, |(first, last)| (last - first).max(0.0)),
             LIVE,
         );
-        // The frontiers of a grid are made once (they only change with it).
-        if let Some((_, _, frontiers)) = self.map.as_mut() {
-            if frontiers.is_empty() {
-                frontiers.clone_from(&view.frontiers_in_map);
-            } else {
-                view.frontiers_in_map.clone_from(frontiers);
-            }
-        }
         self.changed = false;
         self.sent_at = Some(Instant::now());
         Some(view)

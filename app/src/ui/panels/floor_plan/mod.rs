@@ -25,7 +25,7 @@ mod image;
 mod workers;
 
 use image::{GridGeometry, grid_image};
-pub use workers::{DronePath, DronePlan, LIVE, RECORDED, map_view};
+pub use workers::{DronePath, DronePlan, LIVE, RECORDED, grid_frontiers, map_view};
 use workers::{explore_worker, plan, read_map};
 
 /// The roadmap is redrawn at most this often while the map grows (wall-clock seconds).

@@ -161,6 +161,19 @@ const RECORDED_FRONTIER_TILE_M: f64 = 2.0;
 /// ... where at least this many frontier cells (0.25 m at 5 cm) make a gap, not a speck.
 const RECORDED_FRONTIER_CELLS: usize = 5;
 
+/// The frontiers of a grid made elsewhere: free cells beside unknown ones, one per 2 m square
+/// with unknown area worth a look.
+pub fn grid_frontiers(grid: &OccupancyGrid) -> Vec<Point2<f64>> {
+    let p = ExploreParams::default();
+    open_frontiers(
+        grid,
+        RECORDED_FRONTIER_TILE_M,
+        RECORDED_FRONTIER_CELLS,
+        p.gain_radius_m,
+        p.min_gain_m2,
+    )
+}
+
 /// The last occupancy grid of a recording (MCAP or bag; `/map` of `sitescan slam2d --out`)
 /// and the robot's poses on its odometry topic (`/slam_out_pose`), as a view ([`map_view`]).
 pub fn read_map(path: &std::path::Path) -> anyhow::Result<ExploreView> {
@@ -209,9 +222,11 @@ pub fn read_map(path: &std::path::Path) -> anyhow::Result<ExploreView> {
         .iter()
         .map(|p| Point2::from(p.translation.vector))
         .collect();
+    let frontiers_in_map = grid_frontiers(&grid);
     Ok(map_view(
         format!("{name}: {map_topic}, {} poses", poses.len()),
         grid,
+        frontiers_in_map,
         &trail,
         poses.last().copied(),
         t_s,
@@ -221,24 +236,16 @@ pub fn read_map(path: &std::path::Path) -> anyhow::Result<ExploreView> {
 
 /// A map that comes from elsewhere (a recording, a robot over the link) as a view: `trail_in_map`
 /// the robot's positions, oldest first (the first is where it started: the drone takes off
-/// there), `pose` its latest; the frontiers are the grid's own (free cells beside unknown ones),
-/// one per 2 m square with unknown area worth a look.
+/// there), `pose` its latest, `frontiers_in_map` the grid's own ([`grid_frontiers`]).
 pub fn map_view(
     source: String,
     grid: OccupancyGrid,
+    frontiers_in_map: Vec<Point2<f64>>,
     trail_in_map: &[Point2<f64>],
     pose: Option<Pose2>,
     t_s: f64,
     stop_reason: &'static str,
 ) -> ExploreView {
-    let p = ExploreParams::default();
-    let frontiers_in_map = open_frontiers(
-        &grid,
-        RECORDED_FRONTIER_TILE_M,
-        RECORDED_FRONTIER_CELLS,
-        p.gain_radius_m,
-        p.min_gain_m2,
-    );
     ExploreView {
         source,
         t_s,
