@@ -273,3 +273,98 @@ fn the_floor_plan_follows_the_map_a_robot_publishes_over_the_link() {
     image.save(picture).expect("the picture is written");
     std::fs::remove_dir_all(&dir).expect("the temporary folder goes");
 }
+
+/// The review of a 2D robot's recording (what `sitescan slam2d --out` wrote on the real
+/// freiburg-101 log: `/map` every 20 scans, `/slam_out_pose` per scan): the floor plan shows
+/// the robot's map at the timeline's cursor, with its trail up to there. Scrubbing back shows
+/// the smaller map the robot had then; the end shows the whole one.
+#[test]
+fn the_floor_plan_follows_the_review_timeline_of_a_recorded_2d_map() {
+    let dir = crate::common::scratch_dir("ui_floor_plan_review");
+    let mcap = dir.join("freiburg-101.mcap");
+    slam2d_out("carmen/freiburg-101-corrected.log.gz", &["--hector"], &mcap);
+    let mut h = harness("simulated demo site (stepped)");
+    h.get_by_label("Floor plan & drone").click();
+    h.run_steps(2);
+    let ctx = h.ctx.clone();
+    h.state_mut().open_recording(&ctx, &mcap);
+    h.run_steps(2);
+    wait_for(&mut h, Duration::from_secs(60), "reading done", |a| {
+        a.view.replay.as_ref().is_some_and(|r| r.done_reading)
+    });
+    wait_for(&mut h, Duration::from_secs(10), "the last map", |a| {
+        a.panels.floor_plan.shows_link_map()
+            && a.panels
+                .floor_plan
+                .latest
+                .as_ref()
+                .and_then(|v| map_number(&v.source))
+                .is_some_and(|(k, n)| k == n && n >= 10)
+    });
+    let end = h.state().panels.floor_plan.latest.clone().expect("a view");
+    let duration_s = h
+        .state()
+        .view
+        .replay
+        .as_ref()
+        .expect("a timeline")
+        .duration_s;
+    assert!(
+        h.query_by_label_contains("review: the robot's map at the cursor")
+            .is_some()
+    );
+    assert!(
+        (end.t_s - duration_s).abs() < 1e-6,
+        "{} vs {duration_s}",
+        end.t_s
+    );
+
+    // A third of the way in: the map of then, smaller, and the trail up to then.
+    let third_s = duration_s / 3.0;
+    h.state_mut().seek_timeline(third_s);
+    wait_for(&mut h, Duration::from_secs(10), "the map at a third", |a| {
+        a.panels
+            .floor_plan
+            .latest
+            .as_ref()
+            .is_some_and(|v| (v.t_s - third_s).abs() < 1e-6)
+    });
+    let then = h.state().panels.floor_plan.latest.clone().expect("a view");
+    assert!(
+        known_cells(&then) * 3 / 2 < known_cells(&end),
+        "{} known cells at {third_s:.0} s, {} at the end",
+        known_cells(&then),
+        known_cells(&end)
+    );
+    assert!(then.walked_in_map.len() * 2 < end.walked_in_map.len());
+    assert_eq!(then.walked_in_map.first(), end.walked_in_map.first());
+    let robot = Point2::from(then.map_from_robot.translation.vector);
+    let last = *then.walked_in_map.last().expect("a trail");
+    assert!(
+        (robot - last).norm() < 0.1,
+        "the robot {robot} at its trail's end {last}"
+    );
+    // The map shown is the last one the robot had published by then (one every 20 scans).
+    let (k, n) = map_number(&then.source).expect("the map's number in the source line");
+    assert!(k * 5 >= n && k * 2 <= n, "{}", then.source);
+    h.run_steps(3);
+    let image = h.render().expect("renders");
+    let picture = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../target/floor_plan_review.png"
+    );
+    image.save(picture).expect("the picture is written");
+}
+
+/// "K of N" in a review's source line: the map shown and the maps in the file.
+fn map_number(source: &str) -> Option<(usize, usize)> {
+    let mut words = source.split_whitespace();
+    while let Some(w) = words.next() {
+        if let (Ok(k), Some("of"), Some(n)) =
+            (w.parse(), words.clone().next(), words.clone().nth(1))
+        {
+            return Some((k, n.parse().ok()?));
+        }
+    }
+    None
+}

@@ -8,7 +8,8 @@
 //! map drawn up to the points it had at the cursor (a map only grows, so the map at any time is
 //! a prefix of it), the BEV image is the snapshot's (kept zstd-compressed). Where the file holds
 //! the robot's own mission topics (a session recorded from the live link, `sitescan run --out`),
-//! the scaffolds and the mission state shown are the robot's, not the re-run's.
+//! the scaffolds and the mission state shown are the robot's, not the re-run's. Where it holds a
+//! 2D map (`/map`), the floor plan shows the robot's map at the cursor ([`floor_plan`]).
 
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
@@ -28,6 +29,7 @@ use sitescan_core::plan::Viewpoint;
 use sitescan_core::scaffold::Scaffold;
 use sitescan_core::types::{Pose2, Time, pose2_from_pose3};
 
+use self::floor_plan::RecordedMaps;
 use super::link_feed::parse;
 use super::live::{BevFrame, Control, ScaffoldRow, Update, map_points_since, state_name};
 use super::view::Sample;
@@ -146,6 +148,8 @@ pub struct ReplayFeed {
     bevs: Vec<PackedBev>,
     /// Every pose: (time, pose, speed).
     poses: Vec<(f64, Pose2, f64)>,
+    /// The robot's 2D maps, for the floor plan.
+    maps: RecordedMaps,
     /// Map size after every cloud: (time, points).
     map_sizes: Vec<(f64, usize)>,
     log: Vec<String>,
@@ -178,8 +182,9 @@ impl ReplayFeed {
         let end_ns = blocks.iter().map(|b| b.end_ns).max().unwrap_or(start_ns);
         anyhow::ensure!(
             recording.roles().topic_for(Role::RegisteredScan).is_some()
-                || recording.roles().topic_for(Role::Odometry).is_some(),
-            "{}: no registered clouds and no odometry to show (`sitescan info` lists its topics and roles)",
+                || recording.roles().topic_for(Role::Odometry).is_some()
+                || recording.roles().topic_for(Role::Map2d).is_some(),
+            "{}: no registered clouds, no odometry and no 2D map to show (`sitescan info` lists its topics and roles)",
             path.display()
         );
         let has_recorded_topics = recording
@@ -214,6 +219,7 @@ impl ReplayFeed {
             snapshots: Vec::new(),
             bevs: Vec::new(),
             poses: Vec::new(),
+            maps: RecordedMaps::default(),
             map_sizes: Vec::new(),
             log: vec![format!("reading {}", path.display())],
             detections: Vec::new(),
@@ -246,6 +252,7 @@ impl ReplayFeed {
         let roles = recording.roles();
         let cloud_topic = roles.topic_for(Role::RegisteredScan).map(str::to_string);
         let odom_topic = roles.topic_for(Role::Odometry).map(str::to_string);
+        let map_topic = roles.topic_for(Role::Map2d).map(str::to_string);
         let rec = &recording;
         // Decoding runs in the stream's parallel read-ahead.
         let stream = recording.raw_messages().map_ahead(move |raw| {
@@ -255,7 +262,10 @@ impl ReplayFeed {
                 STATE_TOPIC | SCAFFOLDS_TOPIC => serde_json::from_slice::<Value>(&raw.data)
                     .map(|v| Read::Json(topic.clone(), v))
                     .map_err(|e| format!("{topic} at {t}: not JSON: {e}")),
-                tp if Some(tp) == cloud_topic.as_deref() || Some(tp) == odom_topic.as_deref() => {
+                tp if [&cloud_topic, &odom_topic, &map_topic]
+                    .iter()
+                    .any(|wanted| wanted.as_deref() == Some(tp)) =>
+                {
                     match rec.decode(&raw) {
                         Ok(Some(env)) => Ok(Read::Message(env)),
                         Ok(None) => return None,
@@ -332,6 +342,13 @@ impl ReplayFeed {
             self.mission.map().len(),
             self.mission.registry().scaffolds().len()
         ));
+        if !self.maps.is_empty() {
+            self.log.push(format!(
+                "{} 2D maps ({} KB compressed): the floor plan shows the one at the cursor",
+                self.maps.len(),
+                self.maps.packed_bytes() / 1024
+            ));
+        }
     }
 
     /// One message of the recording into the mission (or the robot's recorded topics).
@@ -354,6 +371,24 @@ impl ReplayFeed {
                 let speed = odom.twist.linear_mps.xy().norm();
                 self.poses.push((t, pose, speed));
                 self.mission.ingest(SensorMessage::Odometry(odom))
+            }
+            Read::Message(Envelope {
+                message: Message::Pose(p),
+                ..
+            }) => {
+                // A 2D robot's pose (hector_mapping's `/slam_out_pose`): the trail, no mission.
+                self.poses.push((t, pose2_from_pose3(&p.pose), 0.0));
+                Vec::new()
+            }
+            Read::Message(Envelope {
+                topic,
+                message: Message::OccupancyGrid(grid),
+                ..
+            }) => {
+                if let Err(e) = self.maps.push(&topic, t, grid) {
+                    self.log.push(format!("skipped: {e}"));
+                }
+                Vec::new()
             }
             Read::Message(_) => Vec::new(),
             Read::Json(topic, v) if &*topic == SCAFFOLDS_TOPIC => {
@@ -594,7 +629,7 @@ impl ReplayFeed {
                 samples,
                 error: self.error.clone(),
             }),
-            floor_plan: None,
+            floor_plan: self.maps.view_at(self.cursor_s, &self.poses),
         })
     }
 }
@@ -708,5 +743,6 @@ pub fn worker(
     }
 }
 
+mod floor_plan;
 #[cfg(test)]
 mod tests;

@@ -25,7 +25,7 @@ mod image;
 mod workers;
 
 use image::{GridGeometry, grid_image};
-pub use workers::{DronePath, DronePlan, LIVE, RECORDED, grid_frontiers, map_view};
+pub use workers::{DronePath, DronePlan, LIVE, RECORDED, REVIEW, grid_frontiers, map_view};
 use workers::{explore_worker, plan, read_map};
 
 /// The roadmap is redrawn at most this often while the map grows (wall-clock seconds).
@@ -173,14 +173,12 @@ impl FloorPlanPanel {
         self.planning = None;
     }
 
-    /// A robot's map over the live link ([`LIVE`]): shown, keeping the drone's goal, while the
-    /// panel shows the link's map or nothing; kept for the "robot's map" button while the
-    /// inspector looks at an exploration or a file.
+    /// A robot's map over the live link ([`LIVE`]) or a recording's at the review's cursor
+    /// ([`REVIEW`]): shown, keeping the drone's goal, while the panel shows the source's map or
+    /// nothing; kept for the "robot's map" button while the inspector looks at an exploration
+    /// or a file.
     pub fn show_link_map(&mut self, view: ExploreView) {
-        let showing_link = self
-            .latest
-            .as_ref()
-            .is_none_or(|v| v.stop_reason == Some(LIVE));
+        let showing_link = self.latest.as_ref().is_none_or(follows_source);
         if self.worker.is_none() && showing_link {
             // Only a new grid is a new version (a new picture and roadmap); a pose moves the
             // robot and its trail.
@@ -193,11 +191,10 @@ impl FloorPlanPanel {
         self.link_view = Some(view);
     }
 
-    /// Whether the panel shows the map of a robot over the link.
+    /// Whether the panel shows the map of the source: a robot over the link, or the recording
+    /// under review.
     pub fn shows_link_map(&self) -> bool {
-        self.latest
-            .as_ref()
-            .is_some_and(|v| v.stop_reason == Some(LIVE))
+        self.latest.as_ref().is_some_and(follows_source)
     }
 
     /// Back to the robot's map from an exploration or a file (which stops).
@@ -386,7 +383,9 @@ impl FloorPlanPanel {
                 && !self.shows_link_map()
                 && ui
                     .button("robot's map")
-                    .on_hover_text("back to the map the robot on the link publishes")
+                    .on_hover_text(
+                        "back to the map the robot on the link publishes, or the recording's at the cursor",
+                    )
                     .clicked()
             {
                 self.follow_link();
@@ -427,6 +426,7 @@ impl FloorPlanPanel {
                 Some("no_reachable_frontier") => "done: no reachable frontier left".to_string(),
                 Some(RECORDED) => "recorded map".to_string(),
                 Some(LIVE) => "live: the robot's map".to_string(),
+                Some(REVIEW) => "review: the robot's map at the cursor".to_string(),
                 Some(r) => format!("stopped: {r}"),
             };
             ui.label(RichText::new(state).strong());
@@ -609,4 +609,10 @@ fn pace_label(speed: f64) -> String {
     } else {
         format!("{speed}x real time")
     }
+}
+
+/// Whether a view is the source's own map (the link's robot, or the recording under review),
+/// which the panel follows, rather than an exploration or a file the inspector opened.
+fn follows_source(view: &ExploreView) -> bool {
+    matches!(view.stop_reason, Some(LIVE | REVIEW))
 }

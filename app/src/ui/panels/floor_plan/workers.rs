@@ -21,6 +21,9 @@ use crate::explore::{ExploreSession, ExploreView, Mapping, building};
 pub const RECORDED: &str = "recorded";
 /// The stop reason of a view of a robot's own map over the live link (it goes on).
 pub const LIVE: &str = "live";
+/// The stop reason of a view of a recording's map at the review's cursor (it follows the
+/// timeline).
+pub const REVIEW: &str = "review";
 
 /// A view is sent this often (simulated seconds).
 const VIEW_EVERY_S: f64 = 0.5;
