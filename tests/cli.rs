@@ -139,6 +139,44 @@ fn a_missing_file_is_a_clear_error() {
     );
 }
 
+/// `--order nearest-first` runs seed 0's order as the mission itself: it walks exactly what the
+/// baseline walks (the planned order, 25 s into the demo site, has walked 6.50 m to its 6.48).
+#[test]
+fn run_with_seed_0s_order_walks_what_its_baseline_walks() {
+    let out = sitescan(&[
+        "run",
+        "--max-duration",
+        "25",
+        "--order",
+        "nearest-first",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let path_m = summary["path_m"].as_f64().expect("path_m");
+    assert!(
+        path_m > 1.0,
+        "the robot walked after its scanning motion: {summary}"
+    );
+    assert_eq!(
+        summary["baseline_path_m"].as_f64(),
+        Some(path_m),
+        "{summary}"
+    );
+    assert_eq!(
+        summary["viewpoints_scanned"],
+        summary["baseline"]["viewpoints_scanned"]
+    );
+    let bad = sitescan(&["run", "--order", "shortest", "--max-duration", "1"]);
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("planned or nearest-first"), "{err}");
+}
+
 #[test]
 fn run_records_the_mission_topics_and_a_journal_with_the_documented_keys() {
     let dir = common::scratch_dir("cli_run");

@@ -23,6 +23,7 @@ use sitescan_workstation::link;
 
 use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
 use sitescan_core::io::{Recording, RecordingInfo, RoleOverride};
+use sitescan_core::mission::TourOrder;
 
 /// sitescan: find and scan scaffolds on construction sites, map buildings for drone flights.
 #[derive(Debug, Parser)]
@@ -171,6 +172,10 @@ enum Command {
         /// `baseline_path_m` reports (it doubles the run's time).
         #[arg(long)]
         no_baseline: bool,
+        /// The mission's tour order: `planned` (default) or `nearest-first` (seed 0's, the
+        /// baseline's order run as the mission itself, with its own journal and recording).
+        #[arg(long, default_value = "planned", value_parser = parse_tour_order)]
+        order: TourOrder,
         /// Print the summary as JSON (keys in the README).
         #[arg(long)]
         json: bool,
@@ -400,6 +405,7 @@ fn main() -> ExitCode {
             raw_clouds,
             lidar_mode,
             no_baseline,
+            order,
             json,
         }) => {
             let args = run_cmd::RunArgs {
@@ -414,6 +420,7 @@ fn main() -> ExitCode {
                 raw_clouds,
                 lidar_columns: lidar_mode,
                 baseline: !no_baseline,
+                tour_order: order,
             };
             run_cmd::run(&args).and_then(|summary| run_cmd::print_summary(&summary, json))
         }
@@ -559,6 +566,16 @@ fn parse_lidar_mode(s: &str) -> Result<usize, String> {
         "2048x10" => Ok(2048),
         _ => Err(format!(
             "unknown OS1 mode {s:?}: one of 512x10, 1024x10, 2048x10"
+        )),
+    }
+}
+
+fn parse_tour_order(s: &str) -> Result<TourOrder, String> {
+    match s {
+        "planned" => Ok(TourOrder::Planned),
+        "nearest-first" => Ok(TourOrder::NearestFirst),
+        _ => Err(format!(
+            "unknown tour order {s:?}: planned or nearest-first"
         )),
     }
 }

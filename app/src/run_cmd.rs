@@ -54,6 +54,8 @@ pub struct RunArgs<'a> {
     pub lidar_columns: usize,
     /// Also run the baseline mission (seed 0's nearest-first order) for `baseline_path_m`.
     pub baseline: bool,
+    /// The mission's own tour order (the baseline's is always seed 0's).
+    pub tour_order: TourOrder,
 }
 
 /// The baseline mission: the same site, robot, detector, viewpoints and paths, visited in
@@ -131,6 +133,7 @@ pub fn run(args: &RunArgs<'_>) -> anyhow::Result<RunSummary> {
     let mut config = ClosedLoopConfig::for_site(&site);
     config.mission.visit_unapproved = !args.wait_for_approval;
     config.sim.os1.columns = args.lidar_columns;
+    config.mission.tour_order = args.tour_order;
     let mission_config = config.mission.clone();
     let baseline_config = args.baseline.then(|| {
         let mut c = config.clone();
