@@ -39,13 +39,13 @@ const NEAR_SLACK_M: f64 = 3.0;
 /// leaves: one that costs less to visit now than anywhere later in the tour is visited now.
 /// 30 m: half the 60 m region, so that a pocket across the region is weighed while the robot
 /// is on its side, not only walked to after the tour from wherever the tour ended (15 m left
-/// site 4's last two frontiers to legs of 44 and 55 m after the last scan). Farther frontiers
+/// site 4's last two frontiers to legs of about 22 and 55 m after the last scan). Farther frontiers
 /// are left to the exploration after the tour, or to the sweeps on the way that often see them.
 const LOCAL_FRONTIER_M: f64 = 30.0;
 /// Local frontiers weighed are at least this far apart (one per pocket of unknown ground)...
 const FRONTIER_SPACING_M: f64 = 5.0;
-/// ... and at most this many, nearest first (each is a search on the grid: a replan costs
-/// 20-40 % more wall time than with 6 within 15 m).
+/// ... and at most this many, nearest first (each is a search on the grid: a headless run
+/// took up to a half more wall time than with 6 within 15 m).
 const MAX_LOCAL_FRONTIERS: usize = 10;
 /// A frontier is visited before the tour goes on only when that saves at least this much
 /// against its cheapest place later in the tour. 5 m: the later place is a guess (the
