@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Point2;
 use serde_json::Value;
-use sitescan_core::bev::{BevScale, Image8};
+use sitescan_core::bev::BevScale;
 use sitescan_core::detect::Detection;
 use sitescan_core::detect::geometric::GeometricDetector;
 use sitescan_core::io::{Envelope, Message, Recording, Role};
@@ -30,6 +30,7 @@ use sitescan_core::scaffold::Scaffold;
 use sitescan_core::types::{Pose2, Time, pose2_from_pose3};
 
 use self::floor_plan::RecordedMaps;
+use self::packed_bev::PackedBev;
 use super::link_feed::parse;
 use super::live::{BevFrame, Control, ScaffoldRow, Update, map_points_since, state_name};
 use super::view::Sample;
@@ -81,44 +82,6 @@ struct Snapshot {
     bev: Option<usize>,
     /// Log lines (of `log`) up to this time.
     log_lines: usize,
-}
-
-/// A BEV image, compressed (mostly empty pixels: 20 to 50 times smaller).
-struct PackedBev {
-    grid: sitescan_core::bev::BevGrid,
-    width_px: u32,
-    height_px: u32,
-    format: sitescan_core::bev::PixelFormat,
-    zstd: Vec<u8>,
-    map_version: u64,
-}
-
-impl PackedBev {
-    fn pack(frame: &BevFrame) -> Option<PackedBev> {
-        Some(PackedBev {
-            grid: frame.grid,
-            width_px: frame.image.width_px,
-            height_px: frame.image.height_px,
-            format: frame.image.format,
-            zstd: zstd::bulk::compress(&frame.image.pixels, 1).ok()?,
-            map_version: frame.map_version,
-        })
-    }
-
-    fn unpack(&self) -> Option<BevFrame> {
-        let n = self.width_px as usize * self.height_px as usize * self.format.bytes_per_pixel();
-        let pixels = zstd::bulk::decompress(&self.zstd, n).ok()?;
-        Some(BevFrame {
-            grid: self.grid,
-            image: Image8 {
-                width_px: self.width_px,
-                height_px: self.height_px,
-                format: self.format,
-                pixels,
-            },
-            map_version: self.map_version,
-        })
-    }
 }
 
 /// One message as the read-ahead made it.
@@ -744,5 +707,6 @@ pub fn worker(
 }
 
 mod floor_plan;
+mod packed_bev;
 #[cfg(test)]
 mod tests;
