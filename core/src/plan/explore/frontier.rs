@@ -1,23 +1,25 @@
 //! Frontier points turned into goals: the grid detector, clustering, information gain.
 //!
-//! Owns [`grid_frontiers`] (free cells beside unknown ones, rrt_exploration's image-based
+//! Owns [`grid_frontiers`] (free cells beside unexplored ones, rrt_exploration's image-based
 //! detector; it makes "no frontier left" a certainty where the random trees only make it
 //! likely), [`cluster`] (grid clustering: the points in each `tile_m` square become one
 //! cluster, represented by its point nearest the cluster mean) and [`information_gain_m2`]
-//! (unknown area within `radius_m` that is not behind an occupied cell: a flood fill through
+//! (unexplored area within `radius_m` that is not behind an occupied cell: a flood fill through
 //! non-occupied cells, so the unseen inside of a wall or the outside of the building does not
 //! count, where rrt_exploration's square window would count it), and [`open_frontiers`], the
-//! three together for a finished map. Does not own the trees
+//! three together for a finished map. *Unexplored* is unknown, or seen by too few beams to be
+//! known free and hit by none ([`FREE_PERCENT`] to 50 %): a room seen only from its doorway,
+//! far off, is a few passes per cell, and the robot must go in to know it free. Does not own the trees
 //! ([`super::rrt`]) or the ranking ([`super::Explorer`]).
 
 use std::collections::BTreeMap;
 
 use nalgebra::Point2;
 
-use crate::plan::brushfire::{GridFrame, OCCUPIED_PERCENT, is_free};
+use crate::plan::brushfire::{FREE_PERCENT, GridFrame, OCCUPIED_PERCENT, is_free};
 use crate::types::OccupancyGrid;
 
-/// Free cells with an unknown 4-neighbour, every `stride`-th row and column.
+/// Free cells with an unexplored 4-neighbour, every `stride`-th row and column.
 pub fn grid_frontiers(grid: &OccupancyGrid, stride: usize) -> Vec<Point2<f64>> {
     let frame = GridFrame::of(grid);
     let stride = stride.max(1);
@@ -31,13 +33,18 @@ pub fn grid_frontiers(grid: &OccupancyGrid, stride: usize) -> Vec<Point2<f64>> {
             }
             if [i - 1, i + 1, i - cols, i + cols]
                 .iter()
-                .any(|&j| grid.data[j] < 0)
+                .any(|&j| unexplored(grid.data[j]))
             {
                 out.push(frame.center_in_map(i));
             }
         }
     }
     out
+}
+
+/// Unknown, or seen by too few beams to be free, and more missed than hit (see the module doc).
+pub fn unexplored(value: i8) -> bool {
+    value < 0 || (FREE_PERCENT..50).contains(&value)
 }
 
 /// The frontiers of a finished map worth showing: the grid detector's points clustered in
@@ -97,7 +104,7 @@ pub fn cluster(points: &[Point2<f64>], tile_m: f64) -> Vec<Cluster> {
         .collect()
 }
 
-/// Unknown area (m^2) within `radius_m` of `p` reachable from it through non-occupied cells
+/// Unexplored area (m^2) within `radius_m` of `p` reachable from it through non-occupied cells
 /// (4-connected); 0 when `p` lies on an occupied cell or outside the grid.
 pub fn information_gain_m2(grid: &OccupancyGrid, p: Point2<f64>, radius_m: f64) -> f64 {
     let frame = GridFrame::of(grid);
@@ -121,7 +128,7 @@ pub fn information_gain_m2(grid: &OccupancyGrid, p: Point2<f64>, radius_m: f64) 
     }
     let mut unknown = 0usize;
     while let Some(i) = stack.pop() {
-        if grid.data[i] < 0 {
+        if unexplored(grid.data[i]) {
             unknown += 1;
         }
         let (c, r) = frame.col_row(i);
@@ -201,6 +208,37 @@ mod tests {
         let clusters = cluster(&f, 1.0);
         assert_eq!(clusters.len(), 2);
         assert_eq!(clusters.iter().map(|c| c.members).sum::<usize>(), 18);
+    }
+
+    #[test]
+    fn cells_seen_too_little_to_be_free_are_frontiers_and_gain() {
+        // The unknown half seen by a few beams (30 %: missed, not yet free), except one column
+        // a beam hit once (55 %).
+        let mut grid = half_known();
+        for r in 0..10 {
+            for c in 20..40 {
+                grid.data[r * 40 + c] = if c == 30 { 55 } else { 30 };
+            }
+        }
+        let f = grid_frontiers(&grid, 1);
+        assert!(f.iter().all(|p| (p.x - 1.95).abs() < 1e-6), "{f:?}");
+        assert_eq!(
+            f.len(),
+            18,
+            "rows 1..19 at x = 1.95 m, beside 30 % or unknown"
+        );
+        let gain = information_gain_m2(&grid, Point2::new(1.95, 0.55), 1.0);
+        assert!(gain > 1.0 && gain < 1.7, "{gain}");
+        // Known free at 10 %: neither.
+        for v in grid.data.iter_mut().filter(|v| **v == 30) {
+            *v = 10;
+        }
+        let f = grid_frontiers(&grid, 1);
+        assert!(
+            f.iter().all(|p| (p.x - 1.95).abs() > 1e-6 || p.y > 1.0),
+            "{f:?}"
+        );
+        assert!(information_gain_m2(&grid, Point2::new(1.95, 0.55), 0.5) < 1e-9);
     }
 
     #[test]
