@@ -62,7 +62,8 @@ pub struct ExploreParams {
     /// Frontiers with less visible unknown area are dropped. 0.1 m^2, half rrt_exploration's
     /// filter: the pockets it leaves (a wall's face behind a box, a strip under a shelf) are
     /// what the map's Hausdorff distance to the true walls is made of (sites 0-39 within the
-    /// bar: 7 at 0.2, 15 at 0.1; at 0.05 the robot chases specks and runs into the time limit).
+    /// bar: 7 at 0.2, 15 at 0.1; at 0.05 the robot chases specks and runs into the time limit;
+    /// measured before cells passed too little to be free counted as unexplored, 20 at 0.1 since).
     pub min_gain_m2: f64,
     /// The assigner's gain weight. 3.0: rrt_exploration's `info_multiplier`.
     pub gain_weight: f64,
