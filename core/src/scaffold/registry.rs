@@ -26,13 +26,25 @@
 //!   when one of the two is still `Detected` and neither is rejected; the survivor is the one an
 //!   inspector has decided on, else the lower id, and the other id is retired. A scaffold an
 //!   inspector has decided on is never merged away, and a rejected one never swallows another.
+//!   Two elongated scaffolds whose axes cross (the same only by overlap) merge only when the
+//!   merged box covers at most [`MAX_CROSSING_MERGE_GROWTH`] times the ground the two cover,
+//!   whichever of the two it is grown from: a box the detector drew across the inside of an L's
+//!   corner stays apart from the run it lies on, instead of becoming one box over the whole
+//!   corner. (A detection still refines the scaffold it is the same as, crossing or not.)
 
 use super::geometry::{
     axis_difference_rad, canonical, gap_m, grown, is_elongated, overlap_of_smaller,
 };
 use super::{HeightField, Scaffold, Status};
 use crate::detect::{Detection, DetectionClass};
+use crate::metrics::intersection_area_m2;
 use crate::types::{Footprint, Time};
+
+/// How much more ground than the two cover the merge of two crossing scaffolds may cover. 1.5: a
+/// box the detector drew across the inside of an L's corner, merged with one run, grows to
+/// several times (site 3: 4.8), while the boxes of one straight run do not cross at all (their
+/// axes agree within `max_axis_difference_rad`) and merge whatever their growth.
+pub const MAX_CROSSING_MERGE_GROWTH: f64 = 1.5;
 
 /// How the registry decides that two footprints are one scaffold.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -261,21 +273,9 @@ impl Registry {
         seen_height_m: Option<f64>,
         heights: &dyn HeightField,
     ) {
-        let p = self.params;
+        let footprint = self.grown_over(&self.scaffolds[k].footprint, seen);
         let s = &mut self.scaffolds[k];
-        let yaw_rad = if !is_elongated(&s.footprint, p.elongated_ratio)
-            && is_elongated(seen, p.elongated_ratio)
-        {
-            seen.yaw_rad
-        } else {
-            s.footprint.yaw_rad
-        };
-        s.footprint = canonical(&grown(
-            &s.footprint,
-            seen,
-            yaw_rad,
-            p.max_axis_difference_rad,
-        ));
+        s.footprint = footprint;
         if let Some(h) = heights
             .max_height_in(&s.footprint)
             .or(seen_height_m)
@@ -283,6 +283,34 @@ impl Registry {
         {
             s.height_m = s.height_m.max(h);
         }
+    }
+
+    /// `base` grown over `seen` in `base`'s axes (or `seen`'s, when only `seen` is elongated).
+    fn grown_over(&self, base: &Footprint, seen: &Footprint) -> Footprint {
+        let p = &self.params;
+        let yaw_rad =
+            if !is_elongated(base, p.elongated_ratio) && is_elongated(seen, p.elongated_ratio) {
+                seen.yaw_rad
+            } else {
+                base.yaw_rad
+            };
+        canonical(&grown(base, seen, yaw_rad, p.max_axis_difference_rad))
+    }
+
+    /// Whether `base` grown over `other` stays compact: always, unless both are elongated and
+    /// their axes cross (they are the same only by overlap); then the grown box may cover at most
+    /// [`MAX_CROSSING_MERGE_GROWTH`] times the ground the two cover together.
+    fn grows_compactly(&self, base: &Footprint, other: &Footprint) -> bool {
+        let p = &self.params;
+        let crossing = is_elongated(base, p.elongated_ratio)
+            && is_elongated(other, p.elongated_ratio)
+            && axis_difference_rad(base.yaw_rad, other.yaw_rad) > p.max_axis_difference_rad;
+        if !crossing {
+            return true;
+        }
+        let covered_m2 =
+            base.area_m2().abs() + other.area_m2().abs() - intersection_area_m2(base, other);
+        self.grown_over(base, other).area_m2().abs() <= MAX_CROSSING_MERGE_GROWTH * covered_m2
     }
 
     /// Merges scaffold `k` (unless rejected) with every scaffold it has come to be the same as,
@@ -298,8 +326,11 @@ impl Registry {
             let footprint = self.scaffolds[k].footprint;
             let k_pending = self.scaffolds[k].status == Status::Detected;
             // One of the two must be pending; a rejected one takes no part.
+            // Two crossing boxes merge only into a compact one, whichever is kept.
             let Some(j) = self.nearest_same(&footprint, Some(k), |s| {
-                s.status == Status::Detected || (k_pending && s.status != Status::Rejected)
+                (s.status == Status::Detected || (k_pending && s.status != Status::Rejected))
+                    && self.grows_compactly(&footprint, &s.footprint)
+                    && self.grows_compactly(&s.footprint, &footprint)
             }) else {
                 return;
             };

@@ -211,6 +211,53 @@ fn the_two_runs_of_an_l_stay_two() {
 }
 
 #[test]
+fn a_box_across_an_l_corner_does_not_merge_with_the_run_it_lies_on() {
+    // A run along x (y -1.6..1.6), and a box turned 35 deg that reaches onto it: first 41 % of
+    // it lies on the run (two scaffolds), then it is seen 2.5 m longer towards the run, and 57 %
+    // of it lies on the run. Their union would cover 1.7 times (in the run's axes) or 2.3 times
+    // (in the box's) the ground the two cover: they stay two, and the run keeps its footprint.
+    let mut registry = Registry::default();
+    let heights = flat(6.0);
+    let run = Footprint {
+        center_x_m: 20.45,
+        center_y_m: 0.0,
+        length_m: 11.0,
+        depth_m: 3.2,
+        yaw_rad: 0.0,
+    };
+    let turned = |along_m: f64, length_m: f64| {
+        let yaw_rad = 0.62_f64;
+        Detection {
+            footprint: Footprint {
+                center_x_m: 20.0 + along_m * yaw_rad.cos(),
+                center_y_m: 1.9 + along_m * yaw_rad.sin(),
+                length_m,
+                depth_m: 2.0,
+                yaw_rad,
+            },
+            ..det(0.0, 1.0, 0.8)
+        }
+    };
+    let run_detection = Detection {
+        footprint: run,
+        ..det(0.0, 1.0, 0.9)
+    };
+    registry.ingest(&[run_detection, turned(0.0, 6.0)], &heights, t(1));
+    assert_eq!(registry.scaffolds().len(), 2);
+    let corner_id = registry.scaffolds()[1].id;
+    let changes = registry.ingest(&[turned(-1.25, 8.5)], &heights, t(2));
+    assert_eq!(changes, vec![RegistryChange::Refined { id: corner_id }]);
+    assert_eq!(registry.scaffolds().len(), 2);
+    let corner = registry.scaffolds()[1].footprint;
+    assert!(
+        overlap_of_smaller(&corner, &run) >= 0.5,
+        "the same by overlap"
+    );
+    assert!((corner.length_m - 8.5).abs() < 1e-6);
+    assert_eq!(registry.scaffolds()[0].footprint, run);
+}
+
+#[test]
 fn height_refines_upward() {
     // The run is 6 m tall at its west end and 10 m tall from x = 12 on.
     let heights = TestGrid::new(|x| if x < 12.0 { 6.0 } else { 10.0 });
