@@ -27,10 +27,12 @@
 //!   inspector has decided on, else the lower id, and the other id is retired. A scaffold an
 //!   inspector has decided on is never merged away, and a rejected one never swallows another.
 //!   Two elongated scaffolds whose axes cross (the same only by overlap) merge only when the
-//!   merged box covers at most [`MAX_CROSSING_MERGE_GROWTH`] times the ground the two cover,
-//!   whichever of the two it is grown from: a box the detector drew across the inside of an L's
-//!   corner stays apart from the run it lies on, instead of becoming one box over the whole
-//!   corner. (A detection still refines the scaffold it is the same as, crossing or not.)
+//!   merged box, in the axes of one of the two, covers at most [`MAX_CROSSING_MERGE_GROWTH`]
+//!   times the ground the two cover; the survivor takes those axes (the survivor's own when
+//!   both do). A box the detector drew across the inside of an L's corner stays apart from the
+//!   run it lies on, instead of becoming one box over the whole corner, while a short box turned
+//!   on a long run merges into the run's axes. (A detection still refines the scaffold it is
+//!   the same as, crossing or not.)
 
 use super::geometry::{
     axis_difference_rad, canonical, gap_m, grown, is_elongated, overlap_of_smaller,
@@ -326,11 +328,11 @@ impl Registry {
             let footprint = self.scaffolds[k].footprint;
             let k_pending = self.scaffolds[k].status == Status::Detected;
             // One of the two must be pending; a rejected one takes no part.
-            // Two crossing boxes merge only into a compact one, whichever is kept.
+            // Two crossing boxes merge only into a box compact in the axes of one of them.
             let Some(j) = self.nearest_same(&footprint, Some(k), |s| {
                 (s.status == Status::Detected || (k_pending && s.status != Status::Rejected))
-                    && self.grows_compactly(&footprint, &s.footprint)
-                    && self.grows_compactly(&s.footprint, &footprint)
+                    && (self.grows_compactly(&footprint, &s.footprint)
+                        || self.grows_compactly(&s.footprint, &footprint))
             }) else {
                 return;
             };
@@ -351,7 +353,14 @@ impl Registry {
                 s.score = s.score.max(absorbed.score);
                 s.height_m = s.height_m.max(absorbed.height_m);
             }
-            self.grow(keep, &absorbed_footprint, None, heights);
+            let kept_footprint = self.scaffolds[keep].footprint;
+            if self.grows_compactly(&kept_footprint, &absorbed_footprint) {
+                self.grow(keep, &absorbed_footprint, None, heights);
+            } else {
+                // Compact only in the absorbed one's axes: the survivor takes them.
+                self.scaffolds[keep].footprint = absorbed_footprint;
+                self.grow(keep, &kept_footprint, None, heights);
+            }
             changes.push(RegistryChange::Merged {
                 kept: self.scaffolds[keep].id,
                 absorbed: absorbed.id,

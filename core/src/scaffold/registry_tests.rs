@@ -258,6 +258,52 @@ fn a_box_across_an_l_corner_does_not_merge_with_the_run_it_lies_on() {
 }
 
 #[test]
+fn a_short_box_turned_on_a_long_run_merges_into_the_runs_axes() {
+    // A short box (7.3 x 2.3 m) and, 2 m from it, the near end of a long run turned 31 deg to
+    // it; then the whole run is seen, 82 % of the short box lies on it, and the two merge. In
+    // the short box's axes their union would cover 2.3 times their ground, in the run's 1.3:
+    // the survivor (the short box's id, the lower) takes the run's axes.
+    let mut registry = Registry::default();
+    let heights = flat(6.0);
+    let at = |x: f64, y: f64, length_m: f64, depth_m: f64, yaw_rad: f64| Detection {
+        footprint: Footprint {
+            center_x_m: x,
+            center_y_m: y,
+            length_m,
+            depth_m,
+            yaw_rad,
+        },
+        ..det(0.0, 1.0, 0.8)
+    };
+    let yaw_rad = 0.39_f64;
+    let near_end_m = (15.3 - 6.0) / 2.0;
+    let short = at(29.7, 0.2, 7.3, 2.3, -0.16);
+    let near_end = at(
+        25.4 - near_end_m * yaw_rad.cos(),
+        -near_end_m * yaw_rad.sin(),
+        6.0,
+        5.4,
+        yaw_rad,
+    );
+    registry.ingest(&[short], &heights, t(1));
+    registry.ingest(&[near_end], &heights, t(2));
+    assert_eq!(registry.scaffolds().len(), 2);
+    let short_id = registry.scaffolds()[0].id;
+    let changes = registry.ingest(&[at(25.4, 0.0, 15.3, 5.4, yaw_rad)], &heights, t(3));
+    assert!(
+        changes.contains(&RegistryChange::Merged {
+            kept: short_id,
+            absorbed: registry.next_id - 1,
+        }),
+        "{changes:?}"
+    );
+    assert_eq!(registry.scaffolds().len(), 1);
+    let merged = registry.scaffolds()[0].footprint;
+    assert!((merged.yaw_rad - yaw_rad).abs() < 1e-9, "{merged:?}");
+    assert!(merged.area_m2() < 1.5 * 15.3 * 5.4, "{merged:?}");
+}
+
+#[test]
 fn height_refines_upward() {
     // The run is 6 m tall at its west end and 10 m tall from x = 12 on.
     let heights = TestGrid::new(|x| if x < 12.0 { 6.0 } else { 10.0 });
