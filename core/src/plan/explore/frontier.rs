@@ -9,8 +9,8 @@
 //! count, where rrt_exploration's square window would count it), and [`open_frontiers`], the
 //! three together for a finished map. *Unexplored* is unknown, or seen by too few beams to be
 //! known free and hit by none ([`FREE_PERCENT`] to 50 %): a room seen only from its doorway,
-//! far off, is a few passes per cell, and the robot must go in to know it free. Does not own the trees
-//! ([`super::rrt`]) or the ranking ([`super::Explorer`]).
+//! far off, is a few passes per cell, and the robot must go in to know it free. Does not own
+//! the trees ([`super::rrt`]) or the ranking ([`super::Explorer`]).
 
 use std::collections::BTreeMap;
 
@@ -43,7 +43,7 @@ pub fn grid_frontiers(grid: &OccupancyGrid, stride: usize) -> Vec<Point2<f64>> {
 }
 
 /// Unknown, or seen by too few beams to be free, and more missed than hit (see the module doc).
-pub fn unexplored(value: i8) -> bool {
+fn unexplored(value: i8) -> bool {
     value < 0 || (FREE_PERCENT..50).contains(&value)
 }
 

@@ -164,8 +164,8 @@ const RECORDED_FRONTIER_TILE_M: f64 = 2.0;
 /// ... where at least this many frontier cells (0.25 m at 5 cm) make a gap, not a speck.
 const RECORDED_FRONTIER_CELLS: usize = 5;
 
-/// The frontiers of a grid made elsewhere: free cells beside unknown ones, one per 2 m square
-/// with unknown area worth a look.
+/// The frontiers of a grid made elsewhere: free cells beside unexplored ones (the explorer's
+/// notion, `open_frontiers`), one per 2 m square with unexplored area worth a look.
 pub fn grid_frontiers(grid: &OccupancyGrid) -> Vec<Point2<f64>> {
     let p = ExploreParams::default();
     open_frontiers(
