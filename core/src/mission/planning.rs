@@ -52,6 +52,11 @@ const MAX_LOCAL_FRONTIERS: usize = 10;
 /// frontier may be seen on the way, the tour change), so the saving must be clear.
 const FRONTIER_NOW_SAVING_M: f64 = 5.0;
 
+/// A frontier the robot walks to stays worth the walk while unknown ground is left this near
+/// it. 1 m: the robot's footprint and inflation; once the sweeps on the way saw the ground
+/// behind it, arriving would show nothing new.
+const FRONTIER_OPEN_M: f64 = 1.0;
+
 /// Where the robot is walking to.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) enum Target {
@@ -271,6 +276,30 @@ impl Mission {
             }
         }
         Ok(chosen)
+    }
+
+    /// Whether unknown ground is left within [`FRONTIER_OPEN_M`] of `frontier_in_map` on the
+    /// current grid (true without a grid, or off it: nothing says it was seen).
+    pub(super) fn frontier_open(&self, frontier_in_map: Point2<f64>) -> bool {
+        let Some(grid) = self.grid.as_ref() else {
+            return true;
+        };
+        let Some(cell) = grid.cell_of(frontier_in_map) else {
+            return true;
+        };
+        let (col, row) = grid.col_row(cell);
+        let reach = (FRONTIER_OPEN_M / grid.cell_m()).ceil() as i64;
+        let within = (FRONTIER_OPEN_M / grid.cell_m()).powi(2);
+        let (cols, rows) = (grid.cols() as i64, grid.rows() as i64);
+        (-reach..=reach).any(|dr| {
+            (-reach..=reach).any(|dc| {
+                let (c, r) = (col as i64 + dc, row as i64 + dr);
+                ((dc * dc + dr * dr) as f64) <= within
+                    && (0..cols).contains(&c)
+                    && (0..rows).contains(&r)
+                    && grid.class((r * cols + c) as usize) == CellClass::Unknown
+            })
+        })
     }
 
     /// Every reachable frontier cell not explored before, with its straight-line distance from

@@ -11,7 +11,8 @@
 //! the current target kept unless a tour is clearly shorter: `planning`); the nearest frontier; else
 //! `Done` (or `Idle` while detected scaffolds wait for approval). A route is planned again
 //! when the map shows it blocked ([`crate::plan::first_blocked`]), when scaffolds appear or
-//! change status, and on `Replan`.
+//! change status, and on `Replan`; the way to a frontier ends early once the sweeps on it saw
+//! the ground behind the frontier.
 
 use nalgebra::Point2;
 
@@ -136,11 +137,17 @@ impl Mission {
             .as_ref()
             .is_none_or(|g| g.map_version() != self.map.version())
             && self.grid_built_at.is_none_or(|t| now - t >= period_ns);
-        if stale
-            && self.ensure_grid(robot).is_ok()
-            && let Some(cell) = self.route_blocked(robot)
-        {
+        if !stale || self.ensure_grid(robot).is_err() {
+            return;
+        }
+        if let Some(cell) = self.route_blocked(robot) {
             let reason = format!("path blocked at ({:.2}, {:.2}) m", cell.x, cell.y);
+            self.choose_next(robot, &reason, out);
+        } else if let Target::Frontier(f) = route.target
+            && !self.frontier_open(f)
+        {
+            self.explored.push(f);
+            let reason = format!("frontier at ({:.1}, {:.1}) m seen on the way", f.x, f.y);
             self.choose_next(robot, &reason, out);
         }
     }

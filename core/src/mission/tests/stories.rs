@@ -242,6 +242,36 @@ fn with_nothing_found_it_explores_a_frontier() {
 }
 
 #[test]
+fn a_frontier_whose_ground_the_sweeps_saw_on_the_way_is_not_walked_to() {
+    // Ground up to x = 4: the frontier ahead is at x = 3.9, four seconds' walk.
+    let mut run = Run::with_ground(config(), &[], 4.0);
+    run.run_until(10.5);
+    let state = run.mission.state();
+    assert!(
+        matches!(state, MissionState::Exploring { x_m, .. } if x_m > 3.5),
+        "{state:?}"
+    );
+    // A sweep on the way sees the rest of the region's ground.
+    let t_ns = run.t_ns;
+    run.feed(stamped(&plane(3.0, -10.0, 10.0, 10.0, 0.0, 0.05), t_ns));
+    run.run_until(12.5);
+    let reasons: Vec<String> = run
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            Event::StateChanged { reason, .. } => Some(reason.clone()),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        reasons.iter().any(|r| r.contains("seen on the way")),
+        "{reasons:?}"
+    );
+    assert!(run.position.x < 3.0, "turned back at {:?}", run.position);
+    assert_eq!(run.mission.state(), MissionState::Done, "{reasons:?}");
+}
+
+#[test]
 fn a_robot_that_cannot_move_on_gives_its_viewpoints_up_and_the_mission_ends() {
     let mut run = Run::new(config(), &[(6.0, 0.0)]);
     run.run_until(11.0);
