@@ -94,7 +94,7 @@ pub struct Mission {
     stalls: Vec<(Point2<f64>, u32)>,
     /// Viewpoints given up after stalls (not planned again), by scaffold.
     skipped: Vec<(u32, Point2<f64>)>,
-    /// Frontier targets already walked to (not chosen again).
+    /// Frontier targets walked to, given up, or seen on the way (not chosen again).
     explored: Vec<Point2<f64>>,
     initial_scan_done: bool,
     /// With `survey_first`: no frontier was left once, the tour may begin.

@@ -6,6 +6,8 @@
 //! cell with an unknown 4-neighbour inside the ROI, not near one walked to before; the robot
 //! explores the nearest (straight line) once the tour is empty, and before that only a frontier
 //! near it that the tour would reach later at a clearly higher cost ([`frontier_before_tour`]).
+//! On the way, a frontier with no unknown ground left near it ([`Mission::frontier_open`]) is
+//! dropped, as if walked to.
 
 use nalgebra::Point2;
 
