@@ -213,6 +213,17 @@ impl Run {
             .collect()
     }
 
+    /// The reasons of every state change, in order.
+    fn reasons(&self) -> Vec<String> {
+        self.events
+            .iter()
+            .filter_map(|e| match e {
+                Event::StateChanged { reason, .. } => Some(reason.clone()),
+                _ => None,
+            })
+            .collect()
+    }
+
     fn robot_commands(&self) -> Vec<&RobotCommand> {
         self.events
             .iter()

@@ -255,14 +255,7 @@ fn a_frontier_whose_ground_the_sweeps_saw_on_the_way_is_not_walked_to() {
     let t_ns = run.t_ns;
     run.feed(stamped(&plane(3.0, -10.0, 10.0, 10.0, 0.0, 0.05), t_ns));
     run.run_until(12.5);
-    let reasons: Vec<String> = run
-        .events
-        .iter()
-        .filter_map(|e| match e {
-            Event::StateChanged { reason, .. } => Some(reason.clone()),
-            _ => None,
-        })
-        .collect();
+    let reasons = run.reasons();
     assert!(
         reasons.iter().any(|r| r.contains("seen on the way")),
         "{reasons:?}"
@@ -282,14 +275,7 @@ fn a_robot_that_cannot_move_on_gives_its_viewpoints_up_and_the_mission_ends() {
     );
     run.stuck = true;
     run.run_until(120.0);
-    let reasons: Vec<String> = run
-        .events
-        .iter()
-        .filter_map(|e| match e {
-            Event::StateChanged { reason, .. } => Some(reason.clone()),
-            _ => None,
-        })
-        .collect();
+    let reasons = run.reasons();
     assert!(
         reasons.iter().any(|r| r.contains("no progress for 8 s")),
         "{reasons:?}"
