@@ -9,7 +9,9 @@
 //! `min_top_m`), and filled inside (decks, ledgers and transoms seen from below), where a
 //! container or a truck shows only its walls, its roof being above the sensor. Its own tall
 //! pixels must also cover the rectangle: a rectangle fitted skew across part of an L joint
-//! holds a diagonal band, and a tree crown seen from one side is a squat, round-edged blob.
+//! holds a diagonal band, and a tree crown seen from one side is a squat, round-edged blob. A
+//! short arm must reach into three corners of its rectangle: a crown seen past its middle, a
+//! disc cut by a chord, fills its rectangle as well as a tower does, but not its corners.
 //!
 //! Does not own the BEV (`bev`), suppression of overlapping detections (`nms`, which it calls)
 //! nor the registry (`scaffold`).
@@ -59,6 +61,13 @@ pub struct GeometricParams {
     /// scaffold run or a tower is a filled rectangle (0.78 and up).
     pub squat_aspect: f64,
     pub squat_min_mask_fill: f64,
+    /// An arm no longer than this must hold tall pixels in at least three of the four corners
+    /// of its rectangle (within [`CORNER_M`] of both edges). 6 m: the widest tree crown the
+    /// simulator grows is 5.6 m. A crown seen past its middle is a disc cut by a chord: it
+    /// fills its rectangle to 0.7-0.85 (it passes the squat test), but its round side leaves
+    /// two corners empty and its chord side at most two held, while a run's corners are its
+    /// end standards (three: one may be hidden, or cut off where an L was peeled).
+    pub round_max_length_m: f64,
 }
 
 impl Default for GeometricParams {
@@ -74,6 +83,7 @@ impl Default for GeometricParams {
             min_mask_fill: 0.5,
             squat_aspect: 1.8,
             squat_min_mask_fill: 0.7,
+            round_max_length_m: 6.0,
         }
     }
 }
@@ -84,6 +94,11 @@ const PEEL_BIN_M: f64 = 0.1;
 const MAX_ARMS: usize = 8;
 /// Blobs of fewer pixels are noise (0.25 m^2 at 0.05 m/px).
 const MIN_BLOB_PX: usize = 100;
+/// A rectangle's corner is held when a tall pixel lies within this of both edges there. 0.3 m:
+/// a standard (0.05 m) and a pixel or two of jitter in the fitted rectangle, and well under the
+/// 0.41 r that a disc of radius r leaves empty along its square's diagonal (0.5 m and more for
+/// the crowns of the simulator's trees).
+pub const CORNER_M: f64 = 0.3;
 
 /// One straight arm and what the detector measured on it.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -97,6 +112,9 @@ pub struct Candidate {
     pub interior_fill: f64,
     /// Share of the rectangle's area that the arm's tall pixels cover.
     pub mask_fill: f64,
+    /// How many of the rectangle's four corners hold one of the arm's tall pixels
+    /// ([`CORNER_M`]).
+    pub corners: u8,
     pub pixels: usize,
     /// Whether it passed every test; `reason` says the first it failed.
     pub accepted: bool,
@@ -157,6 +175,7 @@ impl GeometricDetector {
                     max_height_m,
                     interior_fill,
                     mask_fill,
+                    corners: corners_held(&footprint, &arm_pts),
                     pixels: arm.len(),
                     accepted: false,
                     reason: "",
@@ -189,10 +208,26 @@ impl GeometricDetector {
             "skewed (the rectangle holds a diagonal band)"
         } else if f.length_m < p.squat_aspect * f.depth_m && c.mask_fill < p.squat_min_mask_fill {
             "rounded (part of a tree crown)"
+        } else if f.length_m <= p.round_max_length_m && c.corners < 3 {
+            "corners empty (a tree crown seen past its middle)"
         } else {
             "scaffold"
         }
     }
+}
+
+/// How many of the four corners of `f` have a point of `pts` within [`CORNER_M`] of both
+/// edges there.
+fn corners_held(f: &Footprint, pts: &[(f64, f64)]) -> u8 {
+    let (du, dv) = (0.5 * f.length_m - CORNER_M, 0.5 * f.depth_m - CORNER_M);
+    let mut held = [false; 4];
+    for &(x, y) in pts {
+        let (u, v) = f.local(x, y);
+        if u.abs() >= du && v.abs() >= dv {
+            held[usize::from(u > 0.0) * 2 + usize::from(v > 0.0)] = true;
+        }
+    }
+    held.iter().filter(|&&h| h).count() as u8
 }
 
 /// Share of the pixels whose centre lies inside `f` shrunk by one pixel that hold a point.
@@ -414,6 +449,37 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_tree_crown_seen_past_its_middle_leaves_its_corners_empty() {
+        let mut p = Planes::new();
+        // A 1.4 m crown at 6 m seen 0.6 m past its middle, round a 0.3 m trunk: a 2.8 m x
+        // 2.0 m blob that fills about 0.8 of its rectangle, as a tower would.
+        paint_crown(&mut p, -8.0, 0.0, 1.4, 0.6, 0.3);
+        // A one-bay tower, 1.8 m x 1.3 m, and a two-bay one, 3.8 m x 1.3 m, turned 25 deg.
+        p.paint(&rect(2.0, 0.0, 0.0, 0.0, 0.0, 1.8, 1.3), 6.0, 0.9);
+        p.paint(&rect(10.0, 0.0, 0.44, 0.0, 0.0, 3.8, 1.3), 6.0, 0.9);
+        let detector = GeometricDetector::default();
+        let candidates = detector.candidates(&p.input()).expect("valid input");
+        let crown = candidates
+            .iter()
+            .find(|c| c.footprint.center_x_m < 0.0)
+            .expect("the crown is a candidate");
+        assert!(crown.mask_fill >= 0.7, "{crown:?}");
+        assert!(crown.corners <= 2, "{crown:?}");
+        assert_eq!(
+            crown.reason, "corners empty (a tree crown seen past its middle)",
+            "{crown:?}"
+        );
+        let found = detector.clone().detect(&p.input()).expect("valid input");
+        let mut xs: Vec<f64> = found.iter().map(|d| d.footprint.center_x_m).collect();
+        xs.sort_by(f64::total_cmp);
+        assert_eq!(xs.len(), 2, "{found:?}");
+        assert!(
+            (xs[0] - 2.0).abs() < 0.1 && (xs[1] - 10.0).abs() < 0.1,
+            "{found:?}"
+        );
     }
 
     #[test]
