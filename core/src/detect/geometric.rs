@@ -451,6 +451,16 @@ mod tests {
         }
     }
 
+    /// The candidate left of x = 0, where the crown tests paint their crown.
+    fn crown_candidate(detector: &GeometricDetector, p: &Planes) -> Candidate {
+        detector
+            .candidates(&p.input())
+            .expect("valid input")
+            .into_iter()
+            .find(|c| c.footprint.center_x_m < 0.0)
+            .expect("the crown is a candidate")
+    }
+
     #[test]
     fn a_tree_crown_seen_past_its_middle_leaves_its_corners_empty() {
         let mut p = Planes::new();
@@ -461,11 +471,7 @@ mod tests {
         p.paint(&rect(2.0, 0.0, 0.0, 0.0, 0.0, 1.8, 1.3), 6.0, 0.9);
         p.paint(&rect(10.0, 0.0, 0.44, 0.0, 0.0, 3.8, 1.3), 6.0, 0.9);
         let detector = GeometricDetector::default();
-        let candidates = detector.candidates(&p.input()).expect("valid input");
-        let crown = candidates
-            .iter()
-            .find(|c| c.footprint.center_x_m < 0.0)
-            .expect("the crown is a candidate");
+        let crown = crown_candidate(&detector, &p);
         assert!(crown.mask_fill >= 0.7, "{crown:?}");
         assert!(crown.corners <= 2, "{crown:?}");
         assert_eq!(
@@ -491,11 +497,7 @@ mod tests {
         // A two-bay tower, 3.8 m x 1.3 m, 6 m tall, decked at every lift.
         p.paint(&rect(8.0, 0.0, 0.4, 0.0, 0.0, 3.8, 1.3), 6.0, 0.9);
         let detector = GeometricDetector::default();
-        let candidates = detector.candidates(&p.input()).expect("valid input");
-        let crown = candidates
-            .iter()
-            .find(|c| c.footprint.center_x_m < 0.0)
-            .expect("the crown is a candidate");
+        let crown = crown_candidate(&detector, &p);
         assert_eq!(crown.reason, "rounded (part of a tree crown)", "{crown:?}");
         assert!(crown.mask_fill < 0.7, "{crown:?}");
         let found = detector.clone().detect(&p.input()).expect("valid input");
