@@ -5,6 +5,7 @@
 
 use crate::common;
 
+use std::io::Read;
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -77,13 +78,13 @@ fn check_carmen_log_with(name: &str, scans: u64, extra: &[&str]) {
 }
 
 #[test]
-#[ignore = "bar not met yet: the front end slides along corridors and the loops cannot undo it (ATE ~8 m); run with --ignored"]
+#[ignore = "bar not met yet: the front end still slides along corridors a dozen times and the loops cannot undo it (ATE ~4 m); run with --ignored"]
 fn intel_lab_stays_within_the_bar_against_the_corrected_poses() {
     check_carmen_log("intel-corrected.log.gz", 910);
 }
 
 #[test]
-#[ignore = "bar not met yet: a wrong turn early on splits the map (ATE ~14 m); run with --ignored"]
+#[ignore = "bar not met yet: six breaks of the front end (a slide along a corridor, turns in place) leave ATE ~0.6 m; run with --ignored"]
 fn csail_stays_within_the_bar_against_the_corrected_poses() {
     check_carmen_log("csail-corrected.log.gz", 406);
 }
@@ -96,6 +97,42 @@ fn freiburg_101_stays_within_the_bar_against_the_corrected_poses() {
 #[test]
 fn seattle_stays_within_the_bar_against_the_corrected_poses() {
     check_carmen_log("seattle-corrected.log.gz", 241);
+}
+
+/// The same log from a later first scan: the map starts elsewhere and meets the log's corridors
+/// and turns in another state. Until the front end took several starts from its search (and
+/// compared them on the 0.1 m level), seattle met the bar from its first scan only: from the 8th
+/// its ATE was 2.2 m, from the 16th 4.5 m.
+#[test]
+fn seattle_stays_within_the_bar_from_later_first_scans() {
+    let dir = common::scratch_dir("slam2d_later_start");
+    let log = common::shared_data("carmen/seattle-corrected.log.gz");
+    let mut text = String::new();
+    flate2::read::GzDecoder::new(std::fs::File::open(&log).expect("opens the log"))
+        .read_to_string(&mut text)
+        .expect("unpacks the log");
+    for skipped in [7, 15] {
+        let mut scans = 0;
+        let kept: String = text
+            .lines()
+            .filter(|line| {
+                let scan = line.starts_with("FLASER ");
+                scans += usize::from(scan);
+                !scan || scans > skipped
+            })
+            .flat_map(|line| [line, "\n"])
+            .collect();
+        let path = dir.join(format!("seattle-from-scan-{skipped}.log"));
+        std::fs::write(&path, kept).expect("writes the shortened log");
+        let report = slam2d_json(&path, &[]);
+        assert_eq!(report["scans"].as_u64(), Some(241 - skipped as u64));
+        let ate = number(&report, "ate_rmse_m");
+        let rpe = number(&report, "rpe_trans_pct");
+        assert!(
+            ate <= ATE_BAR_M && rpe <= RPE_BAR_PCT,
+            "seattle without its first {skipped} scans: ATE {ate:.3} m, RPE {rpe:.2} %"
+        );
+    }
 }
 
 #[test]

@@ -13,6 +13,16 @@ use nalgebra::{Point2, Vector2};
 use super::grid::{LogOddsGrid, floor_to_i64};
 use crate::types::Pose2;
 
+/// Two poses of [`PrecomputedGrids::search_distinct`] this close in x and y ...
+pub const DISTINCT_M: f64 = 0.5;
+/// ... and in yaw are the same match. 0.5 m and 0.1 rad: Gauss-Newton from either ends in the
+/// same place.
+pub const DISTINCT_RAD: f64 = 0.1;
+/// The runners-up score at least this fraction of the best's: poorer poses are not worth
+/// refining, and the bar they set prunes most of the window (the front end's search ran a
+/// sixth faster at 0.6 than with no floor, for the same breaks on the four CARMEN logs).
+pub const DISTINCT_MIN_FRACTION: f64 = 0.6;
+
 /// The max-pooled levels of one grid, probabilities quantised to 0..=255.
 #[derive(Debug, Clone)]
 pub struct PrecomputedGrids {
@@ -155,8 +165,27 @@ impl PrecomputedGrids {
         window_rad: f64,
         min_score: f64,
     ) -> Option<Found> {
-        if points_in_robot.is_empty() {
-            return None;
+        self.search_distinct(points_in_robot, centre, window_m, window_rad, min_score, 1)
+            .into_iter()
+            .next()
+    }
+
+    /// The `count` best poses of [`Self::search`]'s window that lie apart: a pose within
+    /// [`DISTINCT_M`] and [`DISTINCT_RAD`] of a better one found is the same match and only
+    /// the better is kept, and none scores under [`DISTINCT_MIN_FRACTION`] of the best. Best
+    /// first. Exact for the best; the others are the best of what the search visited, as the
+    /// bar rises with the `count`-th.
+    pub fn search_distinct(
+        &self,
+        points_in_robot: &[Point2<f64>],
+        centre: &Pose2,
+        window_m: f64,
+        window_rad: f64,
+        min_score: f64,
+        count: usize,
+    ) -> Vec<Found> {
+        if points_in_robot.is_empty() || count == 0 {
+            return Vec::new();
         }
         let n = points_in_robot.len() as f64;
         let reach_m = points_in_robot
@@ -215,20 +244,49 @@ impl PrecomputedGrids {
             }
         }
         roots.sort_by_key(|c| std::cmp::Reverse(c.score));
-        let mut best: Option<Candidate> = None;
+        let near_cells = (DISTINCT_M / self.cell_m).ceil() as i64;
+        let near_yaws = (DISTINCT_RAD / yaw_step).ceil() as i64;
+        let near = |a: &Candidate, b: &Candidate| {
+            (a.dx - b.dx).abs() <= near_cells
+                && (a.dy - b.dy).abs() <= near_cells
+                && (a.yaw as i64 - b.yaw as i64).abs() <= near_yaws
+        };
+        // The best leaves so far, mutually apart; the bar is the worst of them once full.
+        let mut kept: Vec<Candidate> = Vec::with_capacity(count);
+        let bar_of = |kept: &[Candidate]| {
+            let best = kept.iter().map(|c| c.score).max().unwrap_or(0);
+            let floor = ((f64::from(best) * DISTINCT_MIN_FRACTION).ceil() as u32).max(threshold);
+            if kept.len() < count {
+                floor
+            } else {
+                kept.iter()
+                    .map(|c| c.score)
+                    .min()
+                    .map_or(floor, |s| (s + 1).max(floor))
+            }
+        };
         let mut stack: Vec<Candidate> = Vec::new();
         for root in roots {
-            if best.is_some_and(|b| root.score <= b.score) {
+            if root.score < bar_of(&kept) {
                 break;
             }
             stack.push(root);
             while let Some(c) = stack.pop() {
-                let bar = best.map_or(threshold, |b| b.score + 1);
+                let bar = bar_of(&kept);
                 if c.score < bar {
                     continue;
                 }
                 if c.level == 0 {
-                    best = Some(c);
+                    match kept.iter().position(|k| near(k, &c)) {
+                        Some(i) if kept[i].score < c.score => kept[i] = c,
+                        Some(_) => {}
+                        None if kept.len() < count => kept.push(c),
+                        None => {
+                            if let Some(worst) = (0..kept.len()).min_by_key(|&i| kept[i].score) {
+                                kept[worst] = c;
+                            }
+                        }
+                    }
                     continue;
                 }
                 let level = c.level - 1;
@@ -255,13 +313,17 @@ impl PrecomputedGrids {
                 stack.extend(children);
             }
         }
-        best.map(|b| Found {
-            world_from_robot: Pose2::new(
-                centre.translation.vector + Vector2::new(b.dx as f64, b.dy as f64) * self.cell_m,
-                centre.rotation.angle() + (b.yaw as i64 - yaw_steps) as f64 * yaw_step,
-            ),
-            score: f64::from(b.score) / (255.0 * n),
-        })
+        kept.sort_by_key(|c| std::cmp::Reverse(c.score));
+        kept.iter()
+            .map(|b| Found {
+                world_from_robot: Pose2::new(
+                    centre.translation.vector
+                        + Vector2::new(b.dx as f64, b.dy as f64) * self.cell_m,
+                    centre.rotation.angle() + (b.yaw as i64 - yaw_steps) as f64 * yaw_step,
+                ),
+                score: f64::from(b.score) / (255.0 * n),
+            })
+            .collect()
     }
 }
 
@@ -354,6 +416,53 @@ mod tests {
             .search(&in_robot, &guess, 1.2, 0.4, 0.3)
             .expect("a match");
         assert!((exhaustive.score - found.score).abs() < 1e-9);
+    }
+
+    /// Two equal brackets 2.5 m apart along x (doorframes of a corridor): a scan of one
+    /// matches both. The distinct search gives both, best first, the best equal to
+    /// [`PrecomputedGrids::search`]'s.
+    #[test]
+    fn the_distinct_search_gives_each_alias_of_a_repeated_structure_once() {
+        let bracket = |x0: f64| {
+            let mut points: Vec<Point2<f64>> = (0..20)
+                .map(|i| Point2::new(x0 + 0.025 + i as f64 * 0.05, 1.525))
+                .collect();
+            points.extend((1..20).map(|i| Point2::new(x0 + 0.025, 1.525 + i as f64 * 0.05)));
+            points
+        };
+        let mut grid = LogOddsGrid::new(0.05);
+        let both: Vec<Point2<f64>> = bracket(0.0).into_iter().chain(bracket(2.5)).collect();
+        for stamp in 1..=3 {
+            super::super::ray_update::integrate_scan(
+                &mut grid,
+                Point2::new(1.25, -1.0),
+                &both,
+                2.2,
+                -0.4,
+                stamp,
+            );
+        }
+        let grids = PrecomputedGrids::new(&grid, 4);
+        let scan = bracket(0.0);
+        let guess = Pose2::new(Vector2::new(1.25, 0.0), 0.0);
+        let found = grids.search_distinct(&scan, &guess, 1.5, 0.2, 0.3, 3);
+        assert_eq!(found.len(), 2, "{found:?}");
+        for (f, x) in found.iter().zip([0.0, 2.5]) {
+            let d = f.world_from_robot;
+            assert!((d.translation.x - x).abs() < 0.06, "{found:?}");
+            assert!(
+                d.translation.y.abs() < 0.06 && d.rotation.angle().abs() < 0.03,
+                "{found:?}"
+            );
+        }
+        assert!(found[0].score >= found[1].score);
+        assert!(found[1].score > 0.9 * found[0].score, "{found:?}");
+        let best = grids.search(&scan, &guess, 1.5, 0.2, 0.3).expect("a match");
+        assert_eq!(best, found[0]);
+        assert_eq!(
+            grids.search_distinct(&scan, &guess, 1.5, 0.2, 0.3, 1),
+            vec![best]
+        );
     }
 
     #[test]

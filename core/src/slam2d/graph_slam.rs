@@ -9,16 +9,17 @@
 //! loop: the nearest scan (by the current estimate) taken at least `loop_min_scans_back` scans
 //! before, with its neighbours, is drawn at their optimised poses into a map in its frame; the
 //! scan is searched in it by branch and bound ([`super::branch_and_bound`]) over a wide window,
-//! and a match above `loop_min_score` that Gauss-Newton keeps within two cells becomes a loop
-//! constraint; the graph is optimised ([`super::pose_graph`]) when loops came in, at most every
-//! 30 scans, and once more at the end ([`GraphSlam::optimize`]). Drawing the old scans
+//! and a match above `loop_min_score` that no other pose of the window nearly equals and that
+//! Gauss-Newton keeps within two cells becomes a loop constraint; the graph is optimised
+//! ([`super::pose_graph`]) when loops came in, at most every 30 scans, and once more at the
+//! end ([`GraphSlam::optimize`]). Drawing the old scans
 //! at their optimised poses lets a corrected part of the map close the next loop. The map it
 //! publishes is rebuilt from the optimised poses. No wall clock, no threads.
 
 use nalgebra::{Matrix3, Point2, Vector2};
 
 use super::StampedPose2;
-use super::branch_and_bound::PrecomputedGrids;
+use super::branch_and_bound::{Found, PrecomputedGrids};
 use super::gauss_newton::{hessian, score};
 use super::matching::{best_match, odometry_step, refine, starts};
 use super::multires::MultiResolutionMap;
@@ -38,6 +39,13 @@ const OPTIMIZE_EVERY: usize = 30;
 const LOOP_SEARCH_POINTS: usize = 180;
 /// Levels of the loop search's precomputed grids: blocks of up to 32 cells (3.2 m at 0.1 m).
 const BRANCH_AND_BOUND_DEPTH: usize = 5;
+/// A loop match is refused when another pose of the window, apart from it
+/// ([`super::branch_and_bound::DISTINCT_M`]), scores more than this fraction of its score: a
+/// corridor with doors at even spacing matches a metre or three along itself almost as well.
+/// 0.85: on intel 63 loops, 2 of them off the reference's relative pose by more than 0.3 m or
+/// 3 deg; without the test 94, 18 of them off (most by metres along a corridor). On the other
+/// three logs 75 loops, 2 off, against 113 and 11.
+const LOOP_AMBIGUOUS_RATIO: f64 = 0.85;
 /// How far the robot is expected to move from a submap's first scan while the submap takes
 /// scans (`2 * submap_scans` map updates of 0.4-1 m each, not in a straight line).
 const SUBMAP_TRAVEL_M: f64 = 10.0;
@@ -321,13 +329,17 @@ impl GraphSlam {
         let stride = points.len().div_ceil(LOOP_SEARCH_POINTS).max(1);
         let sampled: Vec<Point2<f64>> = points.iter().step_by(stride).copied().collect();
         let guess = centre_from_world * world_from_robot;
-        let Some(found) = grids.search(
+        // The best two distinct poses over the bar's fraction, so that a runner-up near the
+        // best one is seen even when it is under the bar itself.
+        let candidates = grids.search_distinct(
             &sampled,
             &guess,
             self.params.loop_window_m,
             self.params.loop_window_rad,
-            self.params.loop_min_score,
-        ) else {
+            self.params.loop_min_score * LOOP_AMBIGUOUS_RATIO,
+            2,
+        );
+        let Some(found) = unambiguous(&candidates, self.params.loop_min_score) else {
             return false;
         };
         let refined = refine(
@@ -423,6 +435,16 @@ impl GraphSlam {
     }
 }
 
+/// The best of a loop search's distinct poses (best first) when it reaches `min_score` and no
+/// other scores more than [`LOOP_AMBIGUOUS_RATIO`] of it.
+fn unambiguous(candidates: &[Found], min_score: f64) -> Option<Found> {
+    let best = *candidates.first()?;
+    let ambiguous = candidates
+        .get(1)
+        .is_some_and(|second| second.score > LOOP_AMBIGUOUS_RATIO * best.score);
+    (best.score >= min_score && !ambiguous).then_some(best)
+}
+
 /// The box of every sensor position and endpoint of the scans, or `None` without any.
 fn bounds(drawn: &[(Point2<f64>, Vec<Point2<f64>>)]) -> Option<(Point2<f64>, Point2<f64>)> {
     let all = drawn.iter().flat_map(|(s, e)| std::iter::once(s).chain(e));
@@ -434,4 +456,29 @@ fn bounds(drawn: &[(Point2<f64>, Vec<Point2<f64>>)]) -> Option<(Point2<f64>, Poi
         |(lo, hi), p| (lo.inf(p), hi.sup(p)),
     );
     (lo.x <= hi.x).then_some((lo, hi))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn found(score: f64) -> Found {
+        Found {
+            world_from_robot: Pose2::identity(),
+            score,
+        }
+    }
+
+    #[test]
+    fn a_loop_match_is_kept_only_when_it_is_good_and_no_other_pose_nearly_equals_it() {
+        assert_eq!(unambiguous(&[found(0.9)], 0.55), Some(found(0.9)));
+        assert_eq!(
+            unambiguous(&[found(0.9), found(0.7)], 0.55),
+            Some(found(0.9))
+        );
+        // A corridor's doors a few metres along: the runner-up is within 15 % of the best.
+        assert_eq!(unambiguous(&[found(0.9), found(0.8)], 0.55), None);
+        assert_eq!(unambiguous(&[found(0.5)], 0.55), None);
+        assert_eq!(unambiguous(&[], 0.55), None);
+    }
 }

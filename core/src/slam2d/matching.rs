@@ -1,8 +1,8 @@
 //! Matching one scan against a multi-resolution map, Hector's way, shared by both pipelines.
 //!
-//! Owns the choice of start poses (odometry, constant velocity, the last pose, the exact search
-//! of the window) and Gauss-Newton from each start on every level, coarsest first, with the
-//! weak motion prior; the lowest Eq. 2 cost on the finest level wins.
+//! Owns the choice of start poses (odometry, constant velocity, the last pose, the best distinct
+//! poses of the exact search of the window) and Gauss-Newton from each start on every level,
+//! coarsest first, with the weak motion prior; the lowest Eq. 2 cost on the 0.1 m level wins.
 
 use nalgebra::Point2;
 
@@ -19,8 +19,8 @@ pub fn odometry_step(current: Option<Pose2>, previous: Option<Pose2>) -> Option<
 
 /// Start poses for matching against `map`: the odometry prediction alone when odometry is given
 /// (`odometry_step`, `previous_from_current`), else the constant-velocity prediction
-/// (`last_step`), the last pose, and the best pose of the exact search of the whole window
-/// around the last pose on a coarse level ([`search_start`]).
+/// (`last_step`), the last pose, and the best distinct poses of the exact search of the whole
+/// window around the last pose on a coarse level ([`search_start`]).
 pub fn starts(
     map: &MultiResolutionMap,
     params: &SlamParams,
@@ -47,36 +47,57 @@ const SEARCH_DEPTH: usize = 4;
 const SEARCH_POINTS: usize = 120;
 /// Poses whose mean probability at the endpoints is under this are not worth a start.
 const SEARCH_MIN_SCORE: f64 = 0.05;
+/// The search gives this many distinct poses as starts (best first). The best pose on the coarse
+/// level is not always the right one: a doorway or a turn of the corridor aliases it, and on
+/// intel a third, on csail half of the front end's breaks came from a search that missed the
+/// right pose although it cost less. Gauss-Newton from each of four decides. The four CARMEN
+/// logs, each also from its 8th, 16th, 31st and 46th scan: with one start the front end broke
+/// (three scans' motion off the reference by over 0.3 m or 5 deg) 103 times on intel, 65 on
+/// csail, 6 on seattle, 1 on freiburg-101; with four (and [`COMPARE_LEVEL`]) 53, 39, 0, 0.
+/// Six or eight broke about as often and ran slower.
+const SEARCH_STARTS: usize = 4;
+/// Starts are compared by their cost on this level: 1, the 0.1 m cells. On the finest level a
+/// wall seen edge-on from afar is a dotted line of hits (one beam per degree reaches it every
+/// few cells), while the wall beside the robot's last poses is solid; a scan taken a metre on
+/// then fits better a metre back, where the robot was. At 0.1 m the dotted wall is nearly
+/// whole. Gauss-Newton still ends on the finest level.
+const COMPARE_LEVEL: usize = 1;
 
 /// Without odometry nothing predicts a sub-sampled log's next pose (one scan per metre or per
-/// 30 degrees, turns of up to 80 degrees in place): the best pose of every pose within
-/// `search_window_m` and `search_window_rad` of the last one, found exactly by branch and bound
-/// ([`super::branch_and_bound`]). Unknown cells score 0 there, so that the scan is not pushed
-/// into unmapped space.
+/// 30 degrees, turns of up to 80 degrees in place): the [`SEARCH_STARTS`] best distinct poses
+/// of every pose within `search_window_m` and `search_window_rad` of the last one, found by
+/// branch and bound ([`super::branch_and_bound`], the best exactly). Unknown cells score 0
+/// there, so that the scan is not pushed into unmapped space.
 pub fn search_start(
     map: &MultiResolutionMap,
     params: &SlamParams,
     previous: &Pose2,
     points: &[Point2<f64>],
-) -> Option<Pose2> {
+) -> Vec<Pose2> {
     let levels = map.levels();
-    let level = levels.get(SEARCH_LEVEL).or(levels.last())?;
+    let Some(level) = levels.get(SEARCH_LEVEL).or(levels.last()) else {
+        return Vec::new();
+    };
     let grids = PrecomputedGrids::new(level, SEARCH_DEPTH);
     let stride = points.len().div_ceil(SEARCH_POINTS).max(1);
     let sampled: Vec<Point2<f64>> = points.iter().step_by(stride).copied().collect();
     grids
-        .search(
+        .search_distinct(
             &sampled,
             previous,
             params.search_window_m,
             params.search_window_rad,
             SEARCH_MIN_SCORE,
+            SEARCH_STARTS,
         )
+        .into_iter()
         .map(|found| found.world_from_robot)
+        .collect()
 }
 
-/// Matches from every start, coarse to fine, and keeps the best-scoring result.
-/// The first start is the prediction and the centre of the motion prior.
+/// Matches from every start, coarse to fine, and keeps the result of least cost (with the
+/// prior) on [`COMPARE_LEVEL`]. The first start is the prediction and the centre of the motion
+/// prior.
 pub fn best_match(
     map: &MultiResolutionMap,
     params: &SlamParams,
@@ -84,21 +105,34 @@ pub fn best_match(
     starts: &[Pose2],
 ) -> Pose2 {
     let levels = map.levels();
-    let finest = map.finest();
+    let compared = levels.get(COMPARE_LEVEL).unwrap_or_else(|| map.finest());
     let prediction = starts.first().copied().unwrap_or_default();
     let prior = PosePrior {
         world_from_robot: prediction,
         weight: params.prior_weight_per_point * points.len() as f64,
     };
     let mut best = (f64::INFINITY, prediction);
-    for start in starts {
+    for (i, start) in starts.iter().enumerate() {
+        if starts[..i].iter().any(|earlier| same_start(earlier, start)) {
+            continue;
+        }
         let pose = refine(levels, params, points, *start, Some(&prior));
-        let c = cost(finest, points, &pose, Some(&prior));
+        let c = cost(compared, points, &pose, Some(&prior));
         if c < best.0 {
             best = (c, pose);
         }
     }
     best.1
+}
+
+/// Two starts this close lead Gauss-Newton to the same pose (one cell of the search level, and
+/// 3 degrees); the later is skipped.
+const SAME_START_M: f64 = 0.2;
+const SAME_START_RAD: f64 = 0.05;
+
+fn same_start(a: &Pose2, b: &Pose2) -> bool {
+    let d = a.inverse() * b;
+    d.translation.vector.norm() < SAME_START_M && d.rotation.angle().abs() < SAME_START_RAD
 }
 
 /// Gauss-Newton from `start` on each level, coarsest first.
