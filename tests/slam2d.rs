@@ -78,7 +78,7 @@ fn check_carmen_log_with(name: &str, scans: u64, extra: &[&str]) {
 }
 
 #[test]
-#[ignore = "bar not met yet: the front end still slides along corridors a dozen times and the loops cannot undo it (ATE ~4 m); run with --ignored"]
+#[ignore = "bar not met yet: the front end still breaks seven times, mostly sliding along corridors, and the loops cannot undo it (ATE ~3.9 m); run with --ignored"]
 fn intel_lab_stays_within_the_bar_against_the_corrected_poses() {
     check_carmen_log("intel-corrected.log.gz", 910);
 }
