@@ -1,10 +1,11 @@
 //! Branch-and-bound correlative scan matching (Hess et al. 2016, "Real-time loop closure in 2D
-//! LIDAR SLAM", Sec. V): the exact best pose of a scan in a large window of a finished map.
+//! LIDAR SLAM", Sec. V): the exact best pose of a scan in a large window of a finished map, and
+//! the runners-up that lie apart from it (a corridor's doors, a repeated room).
 //!
 //! Owns the precomputed max-pooled grids (level `k` holds, for each cell, the largest
 //! probability of the `2^k x 2^k` cells from it up and right) and the depth-first search over
 //! them. A level's sum over the scan's endpoints bounds every translation its cell block
-//! stands for, so whole blocks of the window are skipped once a better pose is known. Unknown
+//! stands for, so whole blocks of the window are skipped once enough better poses are known. Unknown
 //! cells count 0, so that a pose cannot win by putting the scan where the map saw nothing.
 //! Does not own which maps are searched or whether a match is kept ([`super::GraphSlam`]).
 
