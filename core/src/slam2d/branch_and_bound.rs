@@ -5,8 +5,9 @@
 //! Owns the precomputed max-pooled grids (level `k` holds, for each cell, the largest
 //! probability of the `2^k x 2^k` cells from it up and right) and the depth-first search over
 //! them. A level's sum over the scan's endpoints bounds every translation its cell block
-//! stands for, so whole blocks of the window are skipped once enough better poses are known. Unknown
-//! cells count 0, so that a pose cannot win by putting the scan where the map saw nothing.
+//! stands for, so whole blocks of the window are skipped once enough better poses are known.
+//! Unknown cells count 0, so that a pose cannot win by putting the scan where the map saw
+//! nothing.
 //! Does not own which maps are searched or whether a match is kept ([`super::GraphSlam`]).
 
 use nalgebra::{Point2, Vector2};
