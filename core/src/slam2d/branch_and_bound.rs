@@ -279,15 +279,20 @@ impl PrecomputedGrids {
                     continue;
                 }
                 if c.level == 0 {
-                    match kept.iter().position(|k| near(k, &c)) {
-                        Some(i) if kept[i].score < c.score => kept[i] = c,
-                        Some(_) => {}
-                        None if kept.len() < count => kept.push(c),
-                        None => {
-                            if let Some(worst) = (0..kept.len()).min_by_key(|&i| kept[i].score) {
-                                kept[worst] = c;
-                            }
+                    // The same match as a kept pose at least as good: nothing new. Better than
+                    // every kept pose it is near: it takes their place (so that the kept stay
+                    // apart); near none, it takes the worst's place once the list is full.
+                    if kept.iter().any(|k| near(k, &c) && k.score >= c.score) {
+                        continue;
+                    }
+                    let before = kept.len();
+                    kept.retain(|k| !near(k, &c));
+                    if kept.len() == before && kept.len() == count {
+                        if let Some(worst) = (0..kept.len()).min_by_key(|&i| kept[i].score) {
+                            kept[worst] = c;
                         }
+                    } else {
+                        kept.push(c);
                     }
                     continue;
                 }

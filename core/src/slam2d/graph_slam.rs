@@ -42,9 +42,9 @@ const BRANCH_AND_BOUND_DEPTH: usize = 5;
 /// A loop match is refused when another pose of the window, apart from it
 /// ([`super::branch_and_bound::DISTINCT_M`]), scores more than this fraction of its score: a
 /// corridor with doors at even spacing matches a metre or three along itself almost as well.
-/// 0.85: on intel 63 loops, 2 of them off the reference's relative pose by more than 0.3 m or
-/// 3 deg; without the test 94, 18 of them off (most by metres along a corridor). On the other
-/// three logs 75 loops, 2 off, against 113 and 11.
+/// 0.85: on intel 56 loops, 6 of them off the reference's relative pose by more than 0.3 m or
+/// 3 deg; without the test 98, 34 of them off (most by metres along a corridor). On the other
+/// three logs 86 loops, 2 off, against 116 and 12.
 const LOOP_AMBIGUOUS_RATIO: f64 = 0.85;
 /// How far the robot is expected to move from a submap's first scan while the submap takes
 /// scans (`2 * submap_scans` map updates of 0.4-1 m each, not in a straight line).

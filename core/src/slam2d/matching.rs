@@ -53,7 +53,7 @@ const SEARCH_MIN_SCORE: f64 = 0.05;
 /// right pose although it cost less. Gauss-Newton from each of four decides. The four CARMEN
 /// logs, each also from its 8th, 16th, 31st and 46th scan: with one start the front end broke
 /// (three scans' motion off the reference by over 0.3 m or 5 deg) 103 times on intel, 65 on
-/// csail, 6 on seattle, 1 on freiburg-101; with four (and [`COMPARE_LEVEL`]) 53, 39, 0, 0.
+/// csail, 6 on seattle, 1 on freiburg-101; with four (and [`COMPARE_LEVEL`]) 48, 32, 1, 0.
 /// Six or eight broke about as often and ran slower.
 const SEARCH_STARTS: usize = 4;
 /// Starts are compared by their cost on this level: 1, the 0.1 m cells. On the finest level a
