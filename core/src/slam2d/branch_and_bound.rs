@@ -21,8 +21,9 @@ pub const DISTINCT_M: f64 = 0.5;
 /// same place.
 pub const DISTINCT_RAD: f64 = 0.1;
 /// The runners-up score at least this fraction of the best's: poorer poses are not worth
-/// refining, and the bar they set prunes most of the window (the front end's search ran a
-/// sixth faster at 0.6 than with no floor, for the same breaks on the four CARMEN logs).
+/// refining, and the bar they set prunes most of the window (`slam2d` on freiburg-101 ran
+/// 10-15 % faster at 0.6 than with no floor, and the front end broke about as often on the
+/// four CARMEN logs).
 pub const DISTINCT_MIN_FRACTION: f64 = 0.6;
 
 /// The max-pooled levels of one grid, probabilities quantised to 0..=255.
@@ -454,7 +455,15 @@ mod tests {
         let guess = Pose2::new(Vector2::new(1.25, 0.0), 0.0);
         let found = grids.search_distinct(&scan, &guess, 1.5, 0.2, 0.3, 3);
         assert_eq!(found.len(), 2, "{found:?}");
-        for (f, x) in found.iter().zip([0.0, 2.5]) {
+        // The two score alike, so either may come first.
+        let mut by_x = found.clone();
+        by_x.sort_by(|a, b| {
+            a.world_from_robot
+                .translation
+                .x
+                .total_cmp(&b.world_from_robot.translation.x)
+        });
+        for (f, x) in by_x.iter().zip([0.0, 2.5]) {
             let d = f.world_from_robot;
             assert!((d.translation.x - x).abs() < 0.06, "{found:?}");
             assert!(
