@@ -75,6 +75,7 @@ fn check_carmen_log_with(name: &str, scans: u64, extra: &[&str]) {
     );
     assert!(number(&report, "rpe_rot_deg_per_m").is_finite());
     assert!(number(&report, "map_cells") > 10_000.0);
+    assert!(report["breaks"].is_array(), "{report}");
 }
 
 #[test]
@@ -132,6 +133,7 @@ fn seattle_stays_within_the_bar_from_later_first_scans() {
             ate <= ATE_BAR_M && rpe <= RPE_BAR_PCT,
             "seattle without its first {skipped} scans: ATE {ate:.3} m, RPE {rpe:.2} %"
         );
+        assert!(report["breaks"].is_array(), "{report}");
     }
 }
 

@@ -15,7 +15,7 @@ use anyhow::Context;
 use nalgebra::Point2;
 use sitescan_core::io::{CarmenLog, McapWriter, Message, Recording, Role};
 use sitescan_core::metrics::hausdorff::{Hausdorff, hausdorff, occupied_points, transformed};
-use sitescan_core::metrics::trajectory::{DEFAULT_RPE_SEGMENTS_M, ate, rpe};
+use sitescan_core::metrics::trajectory::{DEFAULT_RPE_SEGMENTS_M, ate, breaks, rpe};
 use sitescan_core::slam2d::{
     GraphSlam, HectorSlam, MultiResolutionMap, SlamParams, StampedPose2, scan_points,
 };
@@ -66,6 +66,10 @@ pub struct Slam2dReport {
     pub hausdorff: Option<Hausdorff>,
     /// The scan whose motion since the previous scan differs most from the reference's.
     pub worst_step: Option<WorstStep>,
+    /// Where the estimate breaks from the reference: the first scan of each run of scans whose
+    /// motion over three scans differs from the reference's by more than 0.3 m or 5 deg
+    /// (`core::metrics::trajectory::breaks`). Empty on a run that never broke.
+    pub breaks: Option<Vec<usize>>,
 }
 
 /// The largest error of one scan-to-scan motion against the reference: where a run broke.
@@ -216,6 +220,7 @@ pub fn run(
             .reference
             .as_ref()
             .and_then(|r| worst_step(&estimate, r)),
+        breaks: log.reference.as_ref().map(|r| breaks(&estimate, r)),
     })
 }
 
@@ -264,6 +269,16 @@ pub fn print_report(report: &Slam2dReport, json: bool) -> anyhow::Result<()> {
             "worst scan-to-scan motion vs the reference: scan {}, {:.3} m, {:.2} deg",
             w.scan, w.trans_m, w.rot_deg
         );
+    }
+    if let Some(b) = &report.breaks {
+        match b.as_slice() {
+            [] => println!("breaks from the reference: none"),
+            _ => println!(
+                "breaks from the reference (over 0.3 m or 5 deg in three scans): {} (near scans {:?})",
+                b.len(),
+                b
+            ),
+        }
     }
     if let Some(h) = &report.hausdorff {
         println!(

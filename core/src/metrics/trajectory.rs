@@ -5,7 +5,8 @@
 //! scale: rotation from the SVD of the cross-covariance, translation from the centroids), the
 //! ATE RMSE of aligned positions, and a KITTI-style RPE: over every start pose and each segment
 //! length, the error of the estimated motion against the reference motion, divided by the
-//! segment's length along the reference path. Poses are paired by index; callers pair them.
+//! segment's length along the reference path; and the breaks of an estimate (where its motion
+//! over a few poses parts from the reference's). Poses are paired by index; callers pair them.
 
 use nalgebra::{Matrix2, Point2, Rotation2, UnitComplex, Vector2};
 
@@ -125,9 +126,71 @@ pub fn rpe(estimate: &[Pose2], reference: &[Pose2], segment_lengths_m: &[f64]) -
     })
 }
 
+/// A break spans this many steps: the motion from pose `i - 3` to pose `i` is compared, and bad
+/// poses closer than this belong to one break (one pose off its neighbours, which errs one way
+/// and back, is one break, not two).
+pub const BREAK_SPAN: usize = 3;
+/// The motion over [`BREAK_SPAN`] steps differs from the reference's by more than this ...
+pub const BREAK_M: f64 = 0.3;
+/// ... or this: a scan matcher that broke (slid a metre along a corridor, turned the wrong way),
+/// not the few centimetres of two good estimates.
+pub const BREAK_RAD: f64 = 5.0 * std::f64::consts::PI / 180.0;
+
+/// The indices where the estimate breaks from the reference: the first pose of each run of
+/// poses `i` whose motion since pose `i - BREAK_SPAN` differs from the reference's by more than
+/// [`BREAK_M`] or [`BREAK_RAD`]; a run ends after [`BREAK_SPAN`] good poses. Each break bends the
+/// rest of an estimate that nothing corrects, so their count says more about a matcher than one
+/// ATE does.
+pub fn breaks(estimate: &[Pose2], reference: &[Pose2]) -> Vec<usize> {
+    let n = estimate.len().min(reference.len());
+    let mut found = Vec::new();
+    let mut last_bad: Option<usize> = None;
+    for i in BREAK_SPAN..n {
+        let moved = estimate[i - BREAK_SPAN].inverse() * estimate[i];
+        let truth = reference[i - BREAK_SPAN].inverse() * reference[i];
+        let d = truth.inverse() * moved;
+        if d.translation.vector.norm() > BREAK_M || d.rotation.angle().abs() > BREAK_RAD {
+            if last_bad.is_none_or(|b| i > b + BREAK_SPAN) {
+                found.push(i);
+            }
+            last_bad = Some(i);
+        }
+    }
+    found
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A straight drive of 1 m steps, the estimate sliding `slide_m` back at the given steps.
+    fn drive_with_slides(slides: &[(usize, f64)]) -> (Vec<Pose2>, Vec<Pose2>) {
+        let reference: Vec<Pose2> = (0..40).map(|i| Pose2::translation(i as f64, 0.0)).collect();
+        let mut estimate = vec![Pose2::identity()];
+        for i in 1..40 {
+            let back = slides
+                .iter()
+                .find(|(at, _)| *at == i)
+                .map_or(0.0, |(_, m)| *m);
+            let last = estimate[i - 1];
+            estimate.push(last * Pose2::translation(1.0 - back, 0.0));
+        }
+        (estimate, reference)
+    }
+
+    #[test]
+    fn a_slide_is_one_break_and_small_errors_none() {
+        let (estimate, reference) = drive_with_slides(&[(10, 0.9), (11, 0.8), (30, 0.5)]);
+        assert_eq!(breaks(&estimate, &reference), vec![10, 30]);
+        let (estimate, reference) = drive_with_slides(&[(10, 0.05), (20, 0.1)]);
+        assert!(breaks(&estimate, &reference).is_empty());
+        // A pose off its neighbours one way and back the next step: no break.
+        let mut estimate = reference.clone();
+        estimate[15] = Pose2::translation(0.0, 0.6) * estimate[15];
+        let d = breaks(&estimate, &reference);
+        assert_eq!(d, vec![15], "one pose off counts once, where it is");
+        assert!(breaks(&[], &reference).is_empty());
+    }
 
     fn spiral(n: usize) -> Vec<Pose2> {
         (0..n)
