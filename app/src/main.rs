@@ -192,7 +192,8 @@ enum Command {
         /// Print JSON (keys documented in the README).
         #[arg(long)]
         json: bool,
-        /// Write the map as a PNG (unknown grey, free white, occupied black, path red).
+        /// Write the map as a PNG (unknown grey, free white, occupied black, path red; with
+        /// reference poses, a blue ring where the run broke from them).
         #[arg(long, value_name = "OUT.png")]
         map: Option<PathBuf>,
         /// Write the poses (/slam_out_pose) and the map (/map) as a ROS 2 MCAP.

@@ -69,6 +69,18 @@ impl<'a> MapPicture<'a> {
         }
     }
 
+    /// Paints a ring of `radius_m` round a point in map coordinates: a mark that stays visible
+    /// over a path (where a run broke, say).
+    pub fn ring(&mut self, centre_in_map: Point2<f64>, radius_m: f64, color: [u8; 3]) {
+        let circle: Vec<Point2<f64>> = (0..=32)
+            .map(|k| {
+                let a = f64::from(k) * std::f64::consts::TAU / 32.0;
+                centre_in_map + nalgebra::Vector2::new(a.cos(), a.sin()) * radius_m
+            })
+            .collect();
+        self.polyline(&circle, color);
+    }
+
     /// Writes the picture, cropped to the observed and painted cells (plus a margin of ten
     /// cells) and scaled up by whole pixels to about 1000 pixels across.
     pub fn write(&self, out: &Path) -> anyhow::Result<()> {
@@ -140,5 +152,21 @@ mod tests {
         assert_eq!(px(1, 0), [255, 0, 0]);
         assert_eq!(px(2, 1), [0, 0, 0]);
         assert_eq!(px(0, 1), [160, 160, 160]);
+    }
+
+    #[test]
+    fn a_ring_marks_its_circle_and_not_its_centre() {
+        let grid = OccupancyGrid::unknown("map", 0.1, 40, 40, Pose3::identity());
+        let mut picture = MapPicture::new(&grid).unwrap();
+        picture.ring(Point2::new(2.0, 2.0), 1.0, [0, 0, 255]);
+        let at = |x: f64, y: f64| {
+            let cell = grid.cell_at(Point2::new(x, y)).unwrap();
+            let i = cell.row as usize * 40 + cell.col as usize;
+            let p = ((39 - i / 40) * 40 + i % 40) * 3;
+            [picture.rgb[p], picture.rgb[p + 1], picture.rgb[p + 2]]
+        };
+        assert_eq!(at(3.0, 2.0), [0, 0, 255]);
+        assert_eq!(at(2.0, 1.0), [0, 0, 255]);
+        assert_eq!(at(2.0, 2.0), [160, 160, 160]);
     }
 }

@@ -184,8 +184,9 @@ pub fn run(
         }
         _ => None,
     };
+    let breaks = log.reference.as_ref().map(|r| breaks(&estimate, r));
     if let Some(path) = map_png {
-        write_map_png(&grid, &estimate, path)?;
+        write_map_png(&grid, &estimate, breaks.as_deref().unwrap_or(&[]), path)?;
     }
     if let Some(path) = out {
         write_mcap(&result.poses, &result.growing, &grid, path)?;
@@ -220,7 +221,7 @@ pub fn run(
             .reference
             .as_ref()
             .and_then(|r| worst_step(&estimate, r)),
-        breaks: log.reference.as_ref().map(|r| breaks(&estimate, r)),
+        breaks,
     })
 }
 
@@ -381,13 +382,25 @@ fn map_from_poses(log: &LaserLog, reference: &[Pose2], params: &SlamParams) -> O
 }
 
 /// The map as a picture: the path red.
-fn write_map_png(grid: &OccupancyGrid, path_in_map: &[Pose2], out: &Path) -> anyhow::Result<()> {
+/// The map with the path in red and, where the run broke from the reference, a blue ring of this
+/// radius round the scan's pose: 0.75 m, wider than a corridor's half, so it stands out.
+const BREAK_RING_M: f64 = 0.75;
+
+fn write_map_png(
+    grid: &OccupancyGrid,
+    path_in_map: &[Pose2],
+    breaks: &[usize],
+    out: &Path,
+) -> anyhow::Result<()> {
     let mut picture = MapPicture::new(grid)?;
     let path: Vec<Point2<f64>> = path_in_map
         .iter()
         .map(|p| Point2::new(p.translation.x, p.translation.y))
         .collect();
     picture.polyline(&path, [220, 30, 30]);
+    for p in breaks.iter().filter_map(|&i| path.get(i)) {
+        picture.ring(*p, BREAK_RING_M, [30, 90, 230]);
+    }
     picture.write(out)
 }
 
