@@ -15,7 +15,7 @@ use anyhow::Context;
 use nalgebra::Point2;
 use sitescan_core::io::{CarmenLog, McapWriter, Message, Recording, Role};
 use sitescan_core::metrics::hausdorff::{Hausdorff, hausdorff, occupied_points, transformed};
-use sitescan_core::metrics::trajectory::{DEFAULT_RPE_SEGMENTS_M, ate, breaks, rpe};
+use sitescan_core::metrics::trajectory::{DEFAULT_RPE_SEGMENTS_M, ate, breaks, motion_error, rpe};
 use sitescan_core::slam2d::{
     GraphSlam, HectorSlam, MultiResolutionMap, SlamParams, StampedPose2, scan_points,
 };
@@ -83,9 +83,7 @@ pub struct WorstStep {
 fn worst_step(estimate: &[Pose2], reference: &[Pose2]) -> Option<WorstStep> {
     (1..estimate.len().min(reference.len()))
         .map(|i| {
-            let e = estimate[i - 1].inverse() * estimate[i];
-            let r = reference[i - 1].inverse() * reference[i];
-            let d = r.inverse() * e;
+            let d = motion_error(estimate, reference, i - 1, i);
             WorstStep {
                 scan: i,
                 trans_m: d.translation.vector.norm(),
@@ -381,11 +379,12 @@ fn map_from_poses(log: &LaserLog, reference: &[Pose2], params: &SlamParams) -> O
     map.occupancy_grid("map", sitescan_core::types::Time::ZERO)
 }
 
-/// The map as a picture: the path red.
-/// The map with the path in red and, where the run broke from the reference, a blue ring of this
-/// radius round the scan's pose: 0.75 m, wider than a corridor's half, so it stands out.
+/// The radius of the ring round a break on the map picture: 0.75 m, wider than half a corridor,
+/// so that it stands out over the path.
 const BREAK_RING_M: f64 = 0.75;
 
+/// The map as a picture: the path red and, where the run broke from the reference, a blue ring
+/// round the scan's pose.
 fn write_map_png(
     grid: &OccupancyGrid,
     path_in_map: &[Pose2],

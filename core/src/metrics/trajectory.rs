@@ -136,6 +136,14 @@ pub const BREAK_M: f64 = 0.3;
 /// not the few centimetres of two good estimates.
 pub const BREAK_RAD: f64 = 5.0 * std::f64::consts::PI / 180.0;
 
+/// How the estimate's motion from pose `from` to pose `to` differs from the reference's:
+/// `reference_motion^-1 * estimate_motion` (identity where they agree).
+pub fn motion_error(estimate: &[Pose2], reference: &[Pose2], from: usize, to: usize) -> Pose2 {
+    let moved = estimate[from].inverse() * estimate[to];
+    let truth = reference[from].inverse() * reference[to];
+    truth.inverse() * moved
+}
+
 /// The indices where the estimate breaks from the reference: the first pose of each run of
 /// poses `i` whose motion since pose `i - BREAK_SPAN` differs from the reference's by more than
 /// [`BREAK_M`] or [`BREAK_RAD`]; a run ends after [`BREAK_SPAN`] good poses. Each break bends the
@@ -146,9 +154,7 @@ pub fn breaks(estimate: &[Pose2], reference: &[Pose2]) -> Vec<usize> {
     let mut found = Vec::new();
     let mut last_bad: Option<usize> = None;
     for i in BREAK_SPAN..n {
-        let moved = estimate[i - BREAK_SPAN].inverse() * estimate[i];
-        let truth = reference[i - BREAK_SPAN].inverse() * reference[i];
-        let d = truth.inverse() * moved;
+        let d = motion_error(estimate, reference, i - BREAK_SPAN, i);
         if d.translation.vector.norm() > BREAK_M || d.rotation.angle().abs() > BREAK_RAD {
             if last_bad.is_none_or(|b| i > b + BREAK_SPAN) {
                 found.push(i);
@@ -184,7 +190,7 @@ mod tests {
         assert_eq!(breaks(&estimate, &reference), vec![10, 30]);
         let (estimate, reference) = drive_with_slides(&[(10, 0.05), (20, 0.1)]);
         assert!(breaks(&estimate, &reference).is_empty());
-        // A pose off its neighbours one way and back the next step: no break.
+        // A pose off its neighbours errs one way and back: one break, not two.
         let mut estimate = reference.clone();
         estimate[15] = Pose2::translation(0.0, 0.6) * estimate[15];
         let d = breaks(&estimate, &reference);
