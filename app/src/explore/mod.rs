@@ -79,10 +79,14 @@ pub struct ExploreReport {
     pub mapping: &'static str,
     pub explored_fraction: f64,
     pub hausdorff_m: f64,
-    /// Directed: the farthest map wall cell from a true wall, and the farthest true wall cell
-    /// from the map's walls (walls: occupied cells bordering free space, see `wall_distances`).
+    /// Directed: the farthest map wall cell (an occupied cell bordering free space) from a
+    /// true wall, and the farthest true wall cell from an occupied map cell (see
+    /// `wall_distances`).
     pub hausdorff_map_to_truth_m: f64,
     pub hausdorff_truth_to_map_m: f64,
+    /// The farthest true wall cell from a map wall cell (the stricter measure reported as
+    /// `hausdorff_truth_to_map_m` until 2026-12-24).
+    pub hausdorff_truth_to_map_faces_m: f64,
     /// The same with every occupied map cell, also those inside walls (see `wall_distances`).
     pub hausdorff_all_occupied_m: f64,
     /// 95th percentile of both directed distances together.

@@ -228,7 +228,7 @@ impl<'a> ExploreSession<'a> {
             self.explorer.reached(f);
         }
         self.next_plan_s = t + REPLAN_S;
-        let grid = self.mapper.grid(self.sim.time(), "map");
+        let grid = self.mapper.planning_grid(self.sim.time(), "map");
         let robot = self.map_from_body();
         match self.explorer.plan(&grid, &robot) {
             Decision::Goal(goal) => {
@@ -436,6 +436,7 @@ impl<'a> ExploreSession<'a> {
             hausdorff_m: walls.map_to_truth_m.max(walls.truth_to_map_m),
             hausdorff_map_to_truth_m: walls.map_to_truth_m,
             hausdorff_truth_to_map_m: walls.truth_to_map_m,
+            hausdorff_truth_to_map_faces_m: walls.truth_to_map_faces_m,
             hausdorff_all_occupied_m: walls.all_occupied_m,
             wall_distance_p95_m: walls.p95_m,
             ate_rmse_m: alignment.map(|a| a.rmse_m),

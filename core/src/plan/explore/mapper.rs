@@ -7,7 +7,9 @@
 //! noise spreads a return over more than a cell). Every beam is placed with the laser's
 //! pose at its own time (the caller hands a pose per offset into the scan), so a moving robot's
 //! walls stay straight. Beams without a return are skipped; returns beyond `max_range_m` clear
-//! free space up to there and mark nothing. Does not own scan matching (`slam2d` does).
+//! free space up to there and mark nothing. [`LogOddsMapper::planning_grid`] is the map the
+//! explorer plans on: free space no beam passed within `detail_range_m` of the laser is not yet
+//! explored there. Does not own scan matching (`slam2d` does).
 
 use nalgebra::{Isometry2, Point2};
 
@@ -36,6 +38,11 @@ pub struct MapperParams {
     /// is scaled by the cell over twice the noise, so far returns do not grow walls into the
     /// room (beams passing through still clear them).
     pub range_noise_fraction: f64,
+    /// Free space first counts as explored when a beam passed it from at most this far
+    /// ([`LogOddsMapper::planning_grid`]). 2.5 m: the A1's beams are 1 deg apart, 4.4 cm
+    /// there, so a table leg (5 cm) nearer than this is hit by at least one beam of every
+    /// scan; from a room's door, farther off, it falls between beams and the room looks empty.
+    pub detail_range_m: f64,
 }
 
 impl Default for MapperParams {
@@ -48,9 +55,14 @@ impl Default for MapperParams {
             clamp_logodds: 6.0,
             max_range_m: 8.0,
             range_noise_fraction: 0.01,
+            detail_range_m: 2.5,
         }
     }
 }
+
+/// What [`LogOddsMapper::planning_grid`] holds a free cell seen only from afar at: above
+/// [`crate::plan::brushfire::FREE_PERCENT`], under 50 %, so unexplored to the frontier search.
+const SEEN_FROM_AFAR_PERCENT: i8 = 30;
 
 /// A growing log-odds map.
 #[derive(Debug, Clone)]
@@ -59,6 +71,8 @@ pub struct LogOddsMapper {
     frame: GridFrame,
     logodds: Vec<f32>,
     seen: Vec<bool>,
+    /// Passed or hit by a beam within `detail_range_m` of the laser.
+    seen_near: Vec<bool>,
     scans: usize,
 }
 
@@ -79,6 +93,7 @@ impl LogOddsMapper {
             frame,
             logodds: vec![0.0; side * side],
             seen: vec![false; side * side],
+            seen_near: vec![false; side * side],
             scans: 0,
         }
     }
@@ -149,6 +164,11 @@ impl LogOddsMapper {
         } else {
             0
         };
+        let near_steps = if length_cells > 0.0 {
+            (p.detail_range_m / self.frame.cell_m * steps as f64 / length_cells).floor() as i64
+        } else {
+            steps
+        };
         let mut step = 0i64;
         loop {
             let last = c == c1 && r == r1;
@@ -163,6 +183,7 @@ impl LogOddsMapper {
                 self.logodds[i] =
                     (self.logodds[i] + delta).clamp(-p.clamp_logodds, p.clamp_logodds);
                 self.seen[i] = true;
+                self.seen_near[i] |= step <= near_steps;
             }
             if last {
                 break;
@@ -193,6 +214,19 @@ impl LogOddsMapper {
             map_from_grid: Pose3::translation(o.x, o.y, 0.0),
             data,
         }
+    }
+
+    /// The map the explorer plans on: [`Self::grid`], but a free cell no beam passed within
+    /// `detail_range_m` is not yet known free (between free and occupied, as a cell passed by
+    /// too few beams is): the robot goes near enough to see what small obstacles stand there.
+    pub fn planning_grid(&self, stamp: Time, frame_id: &str) -> OccupancyGrid {
+        let mut grid = self.grid(stamp, frame_id);
+        for (v, &near) in grid.data.iter_mut().zip(&self.seen_near) {
+            if !near && is_free(*v) {
+                *v = SEEN_FROM_AFAR_PERCENT;
+            }
+        }
+        grid
     }
 
     /// A cell's occupancy in percent, -1 never seen.
@@ -265,6 +299,43 @@ mod tests {
         // crossed are not free yet, so most of the room, not all of it.
         let free = mapper.free_area_m2();
         assert!(free > 30.0 && free < 36.5, "{free} m2 of a 36 m2 room");
+    }
+
+    /// A long room seen from one end: the far half is known free in the map, but not in the
+    /// map the explorer plans on until the laser has been within `detail_range_m` of it.
+    #[test]
+    fn free_space_seen_only_from_afar_is_not_yet_explored_for_the_planner() {
+        let world = TestWorld::empty().square_room(4.0);
+        let mut laser = Laser2d::new(Laser2dConfig::default(), 2);
+        let mut mapper = LogOddsMapper::new(
+            Point2::origin(),
+            MapperParams {
+                size_m: 12.0,
+                ..MapperParams::default()
+            },
+        );
+        let scan_from = |mapper: &mut LogOddsMapper, laser: &mut Laser2d, x: f64| {
+            for _ in 0..5 {
+                let scan = laser.scan(&world, Time::ZERO, &|_| Pose3::translation(x, 0.0, 0.3));
+                mapper.insert(&scan, |_| Pose2::translation(x, 0.0));
+            }
+        };
+        scan_from(&mut mapper, &mut laser, -3.0);
+        let value = |grid: &OccupancyGrid, x: f64| {
+            grid.get(grid.cell_at(Point2::new(x, 0.3)).expect("inside"))
+                .expect("cell")
+        };
+        let (grid, planning) = (
+            mapper.grid(Time::ZERO, "map"),
+            mapper.planning_grid(Time::ZERO, "map"),
+        );
+        // 1 m and 5 m from the laser.
+        assert!(is_free(value(&grid, -2.0)) && is_free(value(&planning, -2.0)));
+        assert!(is_free(value(&grid, 2.0)), "{}", value(&grid, 2.0));
+        assert!(!is_free(value(&planning, 2.0)), "{}", value(&planning, 2.0));
+        scan_from(&mut mapper, &mut laser, 1.0);
+        let planning = mapper.planning_grid(Time::ZERO, "map");
+        assert!(is_free(value(&planning, 2.0)), "{}", value(&planning, 2.0));
     }
 
     /// A wall seen head-on from 6.5 to 7.7 m: the A1's range noise there (7 cm) lands returns

@@ -21,12 +21,13 @@ use crate::types::OccupancyGrid;
 pub struct NavParams {
     /// Half the body's length along its x and width along its y. 0.35 m x 0.3 m: the UGV's.
     pub half_extents_m: [f64; 2],
-    /// Kept between the body and any occupied or unknown cell. 0.1 m: the path follower cuts
-    /// corners by a few centimetres and the map's walls are a cell thick.
+    /// Kept between the body and any cell that is not known free. 0.1 m: the path follower cuts
+    /// corners by a few centimetres and the map's walls are a cell thick (0.15 m closes the
+    /// 1 m passages beside furniture: a start in one is stranded).
     pub margin_m: f64,
     /// Steps nearer than this to the edge of the free space cost more. 0.5 m: the robot keeps
-    /// to the middle of doors and corridors, where the follower's corner cutting (up to 0.1 m
-    /// with the base's 0.3 m carrot) stays within the margin.
+    /// to the middle of doors and corridors, where the follower's corner cutting (a few
+    /// centimetres with the UGV's 0.2 m carrot) stays within the margin.
     pub comfort_m: f64,
     /// `w` of that cost: `1 + w (1/(d + 0.1) - 1/(comfort + 0.1))`. 1.0: a metre at the edge of
     /// the free space costs about ten in the open.
