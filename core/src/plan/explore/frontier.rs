@@ -6,7 +6,8 @@
 //! cluster, represented by its point nearest the cluster mean) and [`information_gain_m2`]
 //! (unexplored area within `radius_m` that is not behind an occupied cell: a flood fill through
 //! non-occupied cells, so the unseen inside of a wall or the outside of the building does not
-//! count, where rrt_exploration's square window would count it), and [`open_frontiers`], the
+//! count, where rrt_exploration's square window would count it), [`outline_gaps`] (unknown
+//! cells in an obstacle's outline beside known free space), and [`open_frontiers`], the
 //! three together for a finished map. *Unexplored* is unknown, or seen by too few beams to be
 //! known free and hit by none ([`FREE_PERCENT`] to 50 %): a room seen only from its doorway,
 //! far off, is a few passes per cell, and the robot must go in to know it free. Does not own
@@ -34,6 +35,35 @@ pub fn grid_frontiers(grid: &OccupancyGrid, stride: usize) -> Vec<Point2<f64>> {
             if [i - 1, i + 1, i - cols, i + cols]
                 .iter()
                 .any(|&j| unexplored(grid.data[j]))
+            {
+                out.push(frame.center_in_map(i));
+            }
+        }
+    }
+    out
+}
+
+/// Unknown cells in an obstacle's outline that face known free space: 4-neighbour of a free
+/// cell, 8-neighbour of an occupied one. The unseen face of a column or a box whose
+/// surroundings the laser saw from the side: too small a pocket for a frontier's gain, but a
+/// wall the map lacks.
+pub fn outline_gaps(grid: &OccupancyGrid) -> Vec<Point2<f64>> {
+    let frame = GridFrame::of(grid);
+    let (cols, rows) = (frame.cols, frame.rows);
+    let mut out = Vec::new();
+    for r in 1..rows.saturating_sub(1) {
+        for c in 1..cols.saturating_sub(1) {
+            let i = r * cols + c;
+            if grid.data[i] >= 0 {
+                continue;
+            }
+            let beside_free = [i - 1, i + 1, i - cols, i + cols]
+                .iter()
+                .any(|&j| is_free(grid.data[j]));
+            if beside_free
+                && frame
+                    .neighbours(i)
+                    .any(|(j, _)| grid.data[j] >= OCCUPIED_PERCENT)
             {
                 out.push(frame.center_in_map(i));
             }
@@ -155,6 +185,41 @@ pub fn information_gain_m2(grid: &OccupancyGrid, p: Point2<f64>, radius_m: f64) 
 mod tests {
     use super::*;
     use crate::types::Pose3;
+
+    /// A column (a 5 x 5 block of cells, its inside unknown) in free space, seen all round but
+    /// for `open` cells of its east face, which stay unknown.
+    fn column(open: &[(usize, usize)]) -> OccupancyGrid {
+        let mut grid = OccupancyGrid::unknown("map", 0.05, 20, 20, Pose3::identity());
+        for r in 0..20 {
+            for c in 0..20 {
+                let inside = (8..13).contains(&c) && (8..13).contains(&r);
+                let rim = inside && (c == 8 || c == 12 || r == 8 || r == 12);
+                grid.data[r * 20 + c] = match (inside, rim) {
+                    (false, _) => 0,
+                    (true, true) if !open.contains(&(c, r)) => 100,
+                    _ => OccupancyGrid::UNKNOWN,
+                };
+            }
+        }
+        grid
+    }
+
+    #[test]
+    fn an_unseen_face_of_a_column_is_a_gap_in_its_outline() {
+        assert!(outline_gaps(&column(&[])).is_empty());
+        let gaps = outline_gaps(&column(&[(12, 10), (12, 11)]));
+        let centre =
+            |c: usize, r: usize| Point2::new(c as f64 * 0.05 + 0.025, r as f64 * 0.05 + 0.025);
+        assert_eq!(gaps.len(), 2, "{gaps:?}");
+        for (c, r) in [(12, 10), (12, 11)] {
+            assert!(
+                gaps.iter().any(|g| (g - centre(c, r)).norm() < 1e-6),
+                "{c},{r}"
+            );
+        }
+        // Too small a pocket for a frontier of the explorer's least gain.
+        assert!(information_gain_m2(&column(&[(12, 10), (12, 11)]), centre(14, 10), 1.0) < 0.05);
+    }
 
     fn half_known() -> OccupancyGrid {
         // 4 m x 2 m at 0.1 m: x < 2 m free, x >= 2 m unknown, except a wall at x = 1.0 m with

@@ -16,7 +16,10 @@
 //! filter); with them the grid detector's points are clustered; each cluster's representative
 //! gets its gain and a place to stand (the reachable cell nearest to it within
 //! `goal_search_m`, in line of sight); the assigner's score `gain_weight * gain - travel`, with
-//! the gain times `hysteresis_gain` near the current goal, picks the goal. When no cluster
+//! the gain times `hysteresis_gain` near the current goal, picks the goal. Gaps in an
+//! obstacle's outline ([`outline_gaps`]: the unseen face of a column) are candidates too, with
+//! at least the least gain. A goal left for another more than `hysteresis_radius_m` away
+//! before the robot got there three times is dropped, as a reached one is. When no cluster
 //! has a reachable place to stand, the reachable cell that sees the most unknown space (at
 //! least `min_gain_m2`, not visited) is the goal; only when there is none either is the
 //! exploration done.
@@ -30,7 +33,9 @@ use nalgebra::Point2;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
-pub use frontier::{Cluster, cluster, grid_frontiers, information_gain_m2, open_frontiers};
+pub use frontier::{
+    Cluster, cluster, grid_frontiers, information_gain_m2, open_frontiers, outline_gaps,
+};
 pub use mapper::{LogOddsMapper, MapperParams};
 pub use nav::{NavGrid, NavParams, Reach};
 pub use rrt::RrtTree;
@@ -138,9 +143,15 @@ pub struct Explorer {
     /// Frontier points the trees reported, one per cell.
     stored: std::collections::BTreeMap<usize, Point2<f64>>,
     visited: Vec<Point2<f64>>,
+    /// Goals left for one farther than `hysteresis_radius_m` before the robot got there.
+    abandoned: Vec<Point2<f64>>,
     current: Option<Point2<f64>>,
     rounds: usize,
 }
+
+/// A goal left this many times before it was reached is not chosen again: where a gain comes
+/// and goes with each scan (a wall's face not yet sure), the robot would go back and forth.
+const MAX_ABANDONED: usize = 3;
 
 impl Explorer {
     pub fn new(params: ExploreParams, seed: u64) -> Explorer {
@@ -151,6 +162,7 @@ impl Explorer {
             local: None,
             stored: Default::default(),
             visited: Vec::new(),
+            abandoned: Vec::new(),
             current: None,
             rounds: 0,
         }
@@ -180,10 +192,22 @@ impl Explorer {
         self.current = None;
     }
 
+    /// Reached, or abandoned [`MAX_ABANDONED`] times.
     fn is_visited(&self, p: Point2<f64>) -> bool {
-        self.visited
-            .iter()
-            .any(|v| (v - p).norm() < self.params.visited_radius_m)
+        let near = |v: &&Point2<f64>| (*v - p).norm() < self.params.visited_radius_m;
+        self.visited.iter().any(|v| near(&v))
+            || self.abandoned.iter().filter(near).count() >= MAX_ABANDONED
+    }
+
+    /// `goal` becomes the current goal; the one before it counts as abandoned when it lies
+    /// farther off than the hysteresis radius.
+    fn choose(&mut self, goal: Point2<f64>) {
+        if let Some(c) = self.current
+            && (c - goal).norm() > self.params.hysteresis_radius_m
+        {
+            self.abandoned.push(c);
+        }
+        self.current = Some(goal);
     }
 
     /// One round (module doc).
@@ -238,15 +262,23 @@ impl Explorer {
         if p.grid_detector {
             points.extend(grid_frontiers(grid, p.grid_stride));
         }
-        // Assign.
+        // Assign. A gap in an obstacle's outline counts as a frontier of the least gain.
+        let gaps = cluster(&outline_gaps(grid), p.tile_m);
         let mut best: Option<(Goal, usize)> = None;
         let mut unreachable = 0;
-        for c in cluster(&points, p.tile_m) {
+        let candidates = cluster(&points, p.tile_m)
+            .into_iter()
+            .map(|c| (c, false))
+            .chain(gaps.into_iter().map(|c| (c, true)));
+        for (c, gap) in candidates {
             let f = c.representative;
             if self.is_visited(f) {
                 continue;
             }
             let mut gain = information_gain_m2(grid, f, radius);
+            if gap {
+                gain = gain.max(min_gain);
+            }
             if gain < min_gain {
                 continue;
             }
@@ -280,12 +312,12 @@ impl Explorer {
                 goal.waypoints_in_map = reach
                     .path_to(stand, p.waypoint_spacing_m)
                     .unwrap_or_default();
-                self.current = Some(goal.frontier_in_map);
+                self.choose(goal.frontier_in_map);
                 Decision::Goal(goal)
             }
             None => match self.edge_goal(&nav, &reach, grid) {
                 Some(goal) => {
-                    self.current = Some(goal.frontier_in_map);
+                    self.choose(goal.frontier_in_map);
                     Decision::Goal(goal)
                 }
                 None => Decision::Done { unreachable },
@@ -411,6 +443,22 @@ fn known_bounds(
 mod tests {
     use super::*;
     use crate::types::Pose3;
+
+    #[test]
+    fn a_goal_left_three_times_before_it_was_reached_is_not_chosen_again() {
+        let mut explorer = Explorer::new(ExploreParams::default(), 1);
+        let (a, b) = (Point2::new(0.0, 0.0), Point2::new(10.0, 0.0));
+        for _ in 0..MAX_ABANDONED - 1 {
+            explorer.choose(a);
+            explorer.choose(Point2::new(0.2, 0.1)); // within the hysteresis radius: kept on
+            explorer.choose(b);
+        }
+        assert!(!explorer.is_visited(a));
+        explorer.choose(a);
+        explorer.choose(b);
+        assert!(explorer.is_visited(Point2::new(0.1, 0.0)));
+        assert!(!explorer.is_visited(b), "b was never left");
+    }
 
     /// A 6 m x 4 m room (0.05 m cells) whose east half is unknown, with the robot in the west.
     fn half_seen_room() -> OccupancyGrid {
