@@ -32,10 +32,7 @@ pub fn grid_frontiers(grid: &OccupancyGrid, stride: usize) -> Vec<Point2<f64>> {
             if !is_free(grid.data[i]) {
                 continue;
             }
-            if [i - 1, i + 1, i - cols, i + cols]
-                .iter()
-                .any(|&j| unexplored(grid.data[j]))
-            {
+            if four_neighbours(i, cols).any(|j| unexplored(grid.data[j])) {
                 out.push(frame.center_in_map(i));
             }
         }
@@ -57,9 +54,7 @@ pub fn outline_gaps(grid: &OccupancyGrid) -> Vec<Point2<f64>> {
             if grid.data[i] >= 0 {
                 continue;
             }
-            let beside_free = [i - 1, i + 1, i - cols, i + cols]
-                .iter()
-                .any(|&j| is_free(grid.data[j]));
+            let beside_free = four_neighbours(i, cols).any(|j| is_free(grid.data[j]));
             if beside_free
                 && frame
                     .neighbours(i)
@@ -70,6 +65,11 @@ pub fn outline_gaps(grid: &OccupancyGrid) -> Vec<Point2<f64>> {
         }
     }
     out
+}
+
+/// The 4-neighbours of cell `i` of a grid `cols` wide; `i` must not lie on the grid's edge.
+fn four_neighbours(i: usize, cols: usize) -> impl Iterator<Item = usize> {
+    [i - 1, i + 1, i - cols, i + cols].into_iter()
 }
 
 /// Unknown, or seen by too few beams to be free, and more missed than hit (see the module doc).

@@ -194,9 +194,9 @@ impl Explorer {
 
     /// Reached, or abandoned [`MAX_ABANDONED`] times.
     fn is_visited(&self, p: Point2<f64>) -> bool {
-        let near = |v: &&Point2<f64>| (*v - p).norm() < self.params.visited_radius_m;
-        self.visited.iter().any(|v| near(&v))
-            || self.abandoned.iter().filter(near).count() >= MAX_ABANDONED
+        let near = |v: &Point2<f64>| (v - p).norm() < self.params.visited_radius_m;
+        self.visited.iter().any(near)
+            || self.abandoned.iter().filter(|v| near(v)).count() >= MAX_ABANDONED
     }
 
     /// `goal` becomes the current goal; the one before it counts as abandoned when it lies

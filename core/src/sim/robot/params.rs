@@ -155,8 +155,8 @@ impl RobotParams {
             max_tilt_rate_radps: 1.0,
             goal_tolerance_m: 0.05,
             // 0.2 m, not 0.3: the follower cuts a corner by about this radius's share of it,
-            // and the explorer keeps only 0.1 m between the box and what it has mapped (two
-            // corners touched table legs in 40 buildings at 0.3).
+            // and the explorer keeps only 0.1 m between the box and what it has mapped (at 0.3
+            // a body corner touched a table leg and a door jamb in 40 buildings).
             waypoint_pass_radius_m: 0.2,
             turn_in_place_above_rad: 0.6,
             heading_gain_per_s: 2.0,
