@@ -23,6 +23,7 @@ use sitescan_core::plan::voronoi::{UavPathParams, uav_path};
 use sitescan_core::sim::{
     DriftConfig, IndoorSite, RobotKind, RobotParams, Sequential, SimConfig, SimEvent, Simulation,
 };
+use sitescan_core::slam2d::scan_points::smoothed_ranges;
 use sitescan_core::slam2d::{HectorSlam, SlamParams};
 use sitescan_core::types::{
     LaserScan, OccupancyGrid, Pose2, Pose3, RobotCommand, Time, pose2_from_pose3,
@@ -307,6 +308,9 @@ impl<'a> ExploreSession<'a> {
                 self.trajectory.push((truth0, truth0));
             }
             Some(slam) => {
+                // The A1's range noise is 1 % of the range; matched raw, the SLAM's trajectory
+                // came out 1 % too small (see `smoothed_ranges`). The map takes the same ranges.
+                let scan = &smoothed_ranges(scan);
                 let odom0 = pose2_from_pose3(&at(0.0).1);
                 let map_from_body = slam.update_deskewed(scan, |s| pose2_from_pose3(&at(s).1));
                 let odom0_inv = odom0.inverse();
@@ -384,7 +388,7 @@ impl<'a> ExploreSession<'a> {
             free_area_m2: self.mapper.free_area_m2(),
             explored_fraction,
         });
-        let walls = truth.wall_distances(&aligned);
+        let walls = truth.wall_distances(&grid, &truth_from_map);
         // The drone: from the start to the farthest place it can reach on the map.
         let uav_params = UavPathParams::default();
         let bf = Brushfire::of_grid(&grid, Obstacles::OccupiedOrUnknown);

@@ -1,8 +1,12 @@
 //! The building's truth on the map's grid, and the checks of a map against it: the explored
 //! share, the Hausdorff distance of the walls, the clearance of a path to the true obstacles.
-//! A SLAM map is first resampled into the truth's frame ([`resampled`]).
+//! A SLAM map's walls are compared as points, its cells' centres moved by the alignment into
+//! the truth's frame (resampling the map first would move each by up to half a cell's
+//! diagonal); the explored share reads the map resampled into the truth's frame
+//! ([`resampled`]).
 
 use nalgebra::Point2;
+use sitescan_core::metrics::hausdorff::nearest_distances;
 use sitescan_core::plan::brushfire::{GridFrame, OCCUPIED_PERCENT, is_free};
 use sitescan_core::plan::distance_transform_m;
 use sitescan_core::sim::IndoorSite;
@@ -34,8 +38,6 @@ pub struct Truth {
     pub reference_walls: Vec<bool>,
     /// Distance to the nearest true obstacle cell (any), metres.
     pub obstacle_distance_m: Vec<f32>,
-    /// Distance to the nearest reference wall cell, metres.
-    pub wall_distance_m: Vec<f32>,
 }
 
 pub struct WallDistances {
@@ -80,14 +82,11 @@ impl Truth {
             .map(|i| occupied[i] && frame.neighbours(i).any(|(j, _)| reference_free[j]))
             .collect();
         let obstacle_distance_m = distance_transform_m(cols, rows, frame.cell_m, |i| occupied[i]);
-        let wall_distance_m =
-            distance_transform_m(cols, rows, frame.cell_m, |i| reference_walls[i]);
         Truth {
             frame: *frame,
             reference_free,
             reference_walls,
             obstacle_distance_m,
-            wall_distance_m,
         }
     }
 
@@ -111,8 +110,9 @@ impl Truth {
         }
     }
 
-    /// Hausdorff distance between the map and the reference walls (cell centres; exact
-    /// Euclidean distance transforms instead of a kd-tree).
+    /// Hausdorff distance between the map and the reference walls: cell centres as points, the
+    /// map's moved by `truth_from_map` (identity for a map made at the true poses), nearest
+    /// neighbours by k-d tree. `grid` is the map in its own frame, on the truth's grid layout.
     /// - From the map: its walls, the occupied cells that border free space, each to the
     ///   nearest reference wall. A wall is compared as seen from the room: range noise that
     ///   lands a return behind the wall's face makes occupied cells inside the wall, which the
@@ -122,41 +122,44 @@ impl Truth {
     ///   sure to be free: the cell in front of a face that the face's returns sometimes land
     ///   in stays between free and occupied. `truth_to_map_faces_m` asks for map walls there
     ///   too, for comparison (until 2026-12-24 it was the reported distance).
-    pub fn wall_distances(&self, grid: &OccupancyGrid) -> WallDistances {
-        let (cols, rows) = (self.frame.cols, self.frame.rows);
+    ///
+    /// Misplaced map walls are reported as the truth's cells they fall in.
+    pub fn wall_distances(&self, grid: &OccupancyGrid, truth_from_map: &Pose2) -> WallDistances {
+        let n = self.frame.cols * self.frame.rows;
         let occupied: Vec<bool> = grid.data.iter().map(|&v| v >= OCCUPIED_PERCENT).collect();
         let free: Vec<bool> = grid.data.iter().map(|&v| is_free(v)).collect();
-        let walls: Vec<bool> = (0..cols * rows)
-            .map(|i| occupied[i] && self.frame.neighbours(i).any(|(j, _)| free[j]))
-            .collect();
-        let map_distance = distance_transform_m(cols, rows, self.frame.cell_m, |i| occupied[i]);
-        let face_distance = distance_transform_m(cols, rows, self.frame.cell_m, |i| walls[i]);
-        let mut all = Vec::new();
-        let (mut misplaced_map_walls, mut missed_true_walls) = (Vec::new(), Vec::new());
-        let (mut map_to_truth, mut truth_to_map, mut all_occupied) = (0.0f64, 0.0f64, 0.0f64);
-        let mut truth_to_map_faces = 0.0f64;
-        for i in 0..cols * rows {
-            if occupied[i] {
-                let d = f64::from(self.wall_distance_m[i]);
-                all_occupied = all_occupied.max(d);
-                if walls[i] {
-                    if d > WALL_TOLERANCE_M + 1e-6 {
-                        misplaced_map_walls.push(i);
-                    }
-                    map_to_truth = map_to_truth.max(d);
-                    all.push(d);
-                }
-            }
-            if self.reference_walls[i] {
-                let d = f64::from(map_distance[i]);
-                if d > WALL_TOLERANCE_M + 1e-6 {
-                    missed_true_walls.push(i);
-                }
-                truth_to_map = truth_to_map.max(d);
-                truth_to_map_faces = truth_to_map_faces.max(f64::from(face_distance[i]));
-                all.push(d);
+        let in_truth = |i: usize| truth_from_map * self.frame.center_in_map(i);
+        let (mut map_walls, mut map_occupied) = (Vec::new(), Vec::new());
+        for i in (0..n.min(occupied.len())).filter(|&i| occupied[i]) {
+            map_occupied.push(in_truth(i));
+            if self.frame.neighbours(i).any(|(j, _)| free[j]) {
+                map_walls.push(in_truth(i));
             }
         }
+        let true_walls: Vec<Point2<f64>> = (0..n)
+            .filter(|&i| self.reference_walls[i])
+            .map(|i| self.frame.center_in_map(i))
+            .collect();
+        let from_map_walls = nearest_distances(&map_walls, &true_walls);
+        let from_map_occupied = nearest_distances(&map_occupied, &true_walls);
+        let to_map = nearest_distances(&true_walls, &map_occupied);
+        let to_map_walls = nearest_distances(&true_walls, &map_walls);
+        let beyond = |d: f64| d > WALL_TOLERANCE_M + 1e-6;
+        let misplaced_map_walls = map_walls
+            .iter()
+            .zip(&from_map_walls)
+            .filter(|(_, d)| beyond(**d))
+            .filter_map(|(p, _)| self.frame.cell_of(*p))
+            .collect();
+        let missed_true_walls = (0..n)
+            .filter(|&i| self.reference_walls[i])
+            .zip(&to_map)
+            .filter(|(_, d)| beyond(**d))
+            .map(|(i, _)| i)
+            .collect();
+        let max = |d: &[f64]| d.iter().copied().fold(0.0, f64::max);
+        let truth_to_map = max(&to_map);
+        let mut all: Vec<f64> = from_map_walls.iter().chain(&to_map).copied().collect();
         all.sort_by(f64::total_cmp);
         let p95_m = all
             .get(all.len() * 95 / 100)
@@ -165,10 +168,10 @@ impl Truth {
         WallDistances {
             misplaced_map_walls,
             missed_true_walls,
-            map_to_truth_m: map_to_truth,
+            map_to_truth_m: max(&from_map_walls),
             truth_to_map_m: truth_to_map,
-            truth_to_map_faces_m: truth_to_map_faces,
-            all_occupied_m: all_occupied.max(truth_to_map),
+            truth_to_map_faces_m: max(&to_map_walls),
+            all_occupied_m: max(&from_map_occupied).max(truth_to_map),
             p95_m,
         }
     }
@@ -213,7 +216,6 @@ mod tests {
         let reference_walls: Vec<bool> = (0..N * N).map(|i| i % N == 10).collect();
         Truth {
             obstacle_distance_m: distance_transform_m(N, N, 0.05, occupied),
-            wall_distance_m: distance_transform_m(N, N, 0.05, |i| reference_walls[i]),
             frame,
             reference_free,
             reference_walls,
@@ -236,17 +238,42 @@ mod tests {
         grid
     }
 
+    /// A SLAM map is aligned by a fraction of a cell: its walls are that far off, not a whole
+    /// cell or none as they would be after resampling onto the truth's cells.
+    #[test]
+    fn a_map_moved_by_part_of_a_cell_is_that_far_from_the_truth() {
+        let truth = wall_truth();
+        let moved = truth.wall_distances(&map(|_, _| None), &Pose2::translation(0.02, 0.0));
+        assert!(
+            (moved.map_to_truth_m - 0.02).abs() < 1e-9,
+            "{}",
+            moved.map_to_truth_m
+        );
+        assert!(
+            (moved.truth_to_map_m - 0.02).abs() < 1e-9,
+            "{}",
+            moved.truth_to_map_m
+        );
+        let turned = truth.wall_distances(&map(|_, _| None), &Pose2::rotation(0.01));
+        // The face is 0.5 m from the origin and 1 m long: turned by 0.01 rad about the origin,
+        // its far end moves by up to 1.1 cm.
+        assert!(turned.map_to_truth_m > 0.004 && turned.map_to_truth_m < 0.012);
+        assert!(turned.misplaced_map_walls.is_empty() && turned.missed_true_walls.is_empty());
+    }
+
     #[test]
     fn a_face_with_unsure_cells_before_it_is_still_on_the_map() {
         let truth = wall_truth();
-        let whole = truth.wall_distances(&map(|_, _| None));
+        let whole = truth.wall_distances(&map(|_, _| None), &Pose2::identity());
         assert_eq!(whole.truth_to_map_m, 0.0);
         assert_eq!(whole.map_to_truth_m, 0.0);
         // Rows 5-14 of the cells before the face are between free and occupied (returns of
         // the face land there now and then): the face is on the map, and its rows 6-13 are
         // not map walls (5 and 14 border a free cell diagonally).
-        let unsure =
-            truth.wall_distances(&map(|c, r| (c == 9 && (5..15).contains(&r)).then_some(40)));
+        let unsure = truth.wall_distances(
+            &map(|c, r| (c == 9 && (5..15).contains(&r)).then_some(40)),
+            &Pose2::identity(),
+        );
         assert_eq!(unsure.truth_to_map_m, 0.0);
         assert!(unsure.missed_true_walls.is_empty());
         assert!(
@@ -255,7 +282,10 @@ mod tests {
             unsure.truth_to_map_faces_m
         );
         // Rows 5-14 of the face itself freed: the map misses that stretch of wall.
-        let gap = truth.wall_distances(&map(|c, r| (c == 10 && (5..15).contains(&r)).then_some(0)));
+        let gap = truth.wall_distances(
+            &map(|c, r| (c == 10 && (5..15).contains(&r)).then_some(0)),
+            &Pose2::identity(),
+        );
         assert!(
             (gap.truth_to_map_m - 0.25).abs() < 1e-6,
             "{}",

@@ -73,8 +73,12 @@ pub fn hausdorff(a: &[Point2<f64>], b: &[Point2<f64>]) -> Option<Hausdorff> {
     })
 }
 
-/// For each point of `from`, the distance to its nearest point of `to` (non-empty).
-fn nearest_distances(from: &[Point2<f64>], to: &[Point2<f64>]) -> Vec<f64> {
+/// For each point of `from`, the distance to its nearest point of `to` (infinite when `to` is
+/// empty).
+pub fn nearest_distances(from: &[Point2<f64>], to: &[Point2<f64>]) -> Vec<f64> {
+    if to.is_empty() {
+        return vec![f64::INFINITY; from.len()];
+    }
     let coords: Vec<[f64; 2]> = to.iter().map(|p| [p.x, p.y]).collect();
     let tree: ImmutableKdTree<f64, 2> = ImmutableKdTree::new_from_slice(&coords);
     from.iter()

@@ -1,8 +1,9 @@
 //! A laser scan's endpoints in the robot frame, ready for matching and mapping.
 //!
 //! Owns the range filter (the scan's own validity plus the SLAM's min/max range), the
-//! `robot_from_laser` mounting transform and the motion correction of a scan taken while the
-//! robot moves. Does not own beam geometry ([`crate::types::LaserScan`]).
+//! `robot_from_laser` mounting transform, the motion correction of a scan taken while the
+//! robot moves, and the optional smoothing of ranges along one surface ([`smoothed_ranges`]).
+//! Does not own beam geometry ([`crate::types::LaserScan`]).
 
 use nalgebra::Point2;
 
@@ -45,6 +46,41 @@ pub fn endpoints_in_robot_deskewed(
         .collect()
 }
 
+/// Neighbouring returns this much apart (a fraction of the range) are on one surface.
+const SAME_SURFACE_FRACTION: f32 = 0.1;
+
+/// `scan` with each range replaced by the mean of its own and its two neighbours' where all
+/// three are valid and within [`SAME_SURFACE_FRACTION`] of it (one surface; a range that
+/// changes linearly across the beams, a wall seen at a slant, keeps its value). Edges, thin
+/// objects hit by one beam and the first and last beam of a scan that is not a full turn are
+/// left as they are.
+///
+/// For a laser whose range noise grows with the range (an RPLiDAR's 1 %): the mean of three
+/// divides the noise by sqrt(3). Scan-to-map matching on a map drawn from noisy scans is
+/// pulled back toward where those scans were taken, a little each map update. In the
+/// simulated buildings (sites 0-3) the SLAM's trajectory came out too small with the
+/// raw ranges (0.9-1.2 %), 0.4-0.9 % with these, and 0-0.4 % with a tenth of the noise.
+pub fn smoothed_ranges(scan: &LaserScan) -> LaserScan {
+    let n = scan.ranges_m.len();
+    let turn = f64::from(scan.angle_increment_rad.abs()) * n as f64;
+    let full_turn = turn >= std::f64::consts::TAU - 0.5 * f64::from(scan.angle_increment_rad.abs());
+    let valid = |r: f32| scan.is_valid_range(r);
+    let mut out = scan.clone();
+    for i in 0..n {
+        let r = scan.ranges_m[i];
+        let (before, after) = match (i, full_turn) {
+            (0, false) => continue,
+            (_, false) if i + 1 == n => continue,
+            _ => (scan.ranges_m[(i + n - 1) % n], scan.ranges_m[(i + 1) % n]),
+        };
+        let near = |q: f32| valid(q) && (q - r).abs() <= SAME_SURFACE_FRACTION * r;
+        if n >= 3 && valid(r) && near(before) && near(after) {
+            out.ranges_m[i] = (before + r + after) / 3.0;
+        }
+    }
+    out
+}
+
 /// A scan placed at `world_from_robot`: the sensor's position and the endpoints in the world,
 /// as a map update takes them.
 pub fn in_world(
@@ -65,6 +101,56 @@ mod tests {
     use nalgebra::Vector2;
 
     use super::*;
+
+    fn scan_of(ranges_m: Vec<f32>, angle_increment_rad: f32) -> LaserScan {
+        LaserScan {
+            angle_min_rad: -std::f32::consts::PI,
+            angle_increment_rad,
+            range_min_m: 0.15,
+            range_max_m: 12.0,
+            ranges_m,
+            ..LaserScan::default()
+        }
+    }
+
+    /// A full turn at a wall 4 m off with +-4 cm of alternating noise, a one-beam table leg at
+    /// 2 m, a door edge where the range jumps to 7 m, and a beam without a return.
+    #[test]
+    fn ranges_are_smoothed_along_a_surface_and_kept_at_edges_and_thin_objects() {
+        let n = 360;
+        let mut ranges: Vec<f32> = (0..n)
+            .map(|i| 4.0 + if i % 2 == 0 { 0.04 } else { -0.04 })
+            .collect();
+        ranges[100] = 2.0;
+        for r in &mut ranges[200..210] {
+            *r = 7.0;
+        }
+        ranges[300] = f32::INFINITY;
+        let scan = scan_of(ranges.clone(), 1f32.to_radians());
+        let out = smoothed_ranges(&scan).ranges_m;
+        // Along the wall (the wrap from the last beam to the first included) the noise is a
+        // third of what it was.
+        for i in [0, 1, 50, 150, 250, 359] {
+            assert!((out[i] - 4.0).abs() < 0.014, "beam {i}: {}", out[i]);
+        }
+        // The leg and its neighbours, the beams on either side of the door edge, the beams next
+        // to the missing return: as they were.
+        for i in [99, 100, 101, 199, 200, 209, 210, 299, 301] {
+            assert_eq!(out[i], ranges[i], "beam {i}");
+        }
+        assert!(out[300].is_infinite());
+        assert!((out[205] - 7.0).abs() < 1e-6);
+    }
+
+    /// A scan of half a turn (CARMEN's 180 beams over 180 deg) does not wrap its ends.
+    #[test]
+    fn a_scan_that_is_not_a_full_turn_keeps_its_first_and_last_beam() {
+        let ranges: Vec<f32> = (0..180).map(|i| 3.0 + 0.01 * (i % 3) as f32).collect();
+        let scan = scan_of(ranges.clone(), 1f32.to_radians());
+        let out = smoothed_ranges(&scan).ranges_m;
+        assert_eq!((out[0], out[179]), (ranges[0], ranges[179]));
+        assert!((out[1] - 3.01).abs() < 1e-6);
+    }
 
     /// A robot that drives towards a wall at x = 3 m at 1 m/s while its laser turns: every
     /// return of the wall lands on it in the robot's frame at the stamp once the motion is
