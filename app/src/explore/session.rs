@@ -125,7 +125,10 @@ impl<'a> ExploreSession<'a> {
         let mapper = LogOddsMapper::new(start_xy, MapperParams::default());
         let truth = Truth::new(indoor, mapper.frame(), laser_height_m, start_xy);
         let slam = (mapping == Mapping::Hector).then(|| {
-            let mut slam = HectorSlam::new(SlamParams::default());
+            let mut slam = HectorSlam::new(SlamParams {
+                symmetric_updates: true,
+                ..SlamParams::default()
+            });
             slam.set_robot_from_laser(pose2_from_pose3(&body_from_laser));
             slam
         });

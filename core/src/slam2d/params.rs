@@ -62,6 +62,13 @@ pub struct SlamParams {
     /// Hessian is large across walls and small along a corridor, so the graph bends where the
     /// scans left it free.
     pub match_information_scale: f64,
+    /// At each map update ([`super::HectorSlam`] only), also match the last update's scan
+    /// against a map of this scan alone, and move the pose halfway to what that match says.
+    /// A scan matched against a map of noisy scans is pulled back toward where those were
+    /// taken, a little each update; the reverse match is pulled the other way. Off by default;
+    /// on for the simulated A1 (range noise 1 % of the range), where the trajectory came out
+    /// 0.4-0.9 % too small without it (see `scan_points::smoothed_ranges`).
+    pub symmetric_updates: bool,
 }
 
 impl Default for SlamParams {
@@ -87,6 +94,7 @@ impl Default for SlamParams {
             loop_window_rad: 0.35,
             loop_min_score: 0.55,
             match_information_scale: 1.0,
+            symmetric_updates: false,
         }
     }
 }

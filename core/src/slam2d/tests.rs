@@ -274,3 +274,26 @@ fn a_scan_taken_while_the_robot_moves_is_matched_once_corrected_for_the_motion()
         "uncorrected: off by {bent_m} m, {bent_rad} rad"
     );
 }
+
+/// The reverse match of a map update ([`SlamParams::symmetric_updates`]): a scan whose pose is
+/// 2 cm behind the truth is moved back towards it (halfway to where the last update's scan,
+/// matched against a map of this one alone, puts it: that match is good to about a cell's
+/// fifth); 10 cm off, one of the matches failed, and the pose is kept.
+#[test]
+fn the_reverse_match_moves_a_lagging_pose_halfway_and_leaves_a_failed_one() {
+    let params = SlamParams::default();
+    let mounted = Pose2::identity();
+    let last = pose(-1.0, 0.2, 0.1);
+    let here = pose(-0.5, 0.1, 0.15);
+    let last_points = scan_points::endpoints_in_robot(&scan_at(&last), &mounted, 0.4, 30.0);
+    let points = scan_points::endpoints_in_robot(&scan_at(&here), &mounted, 0.4, 30.0);
+    let lagging = pose(-0.52, 0.1, 0.15);
+    let moved = hector::reverse_checked(&params, &mounted, (&last, &last_points), &points, lagging);
+    let (dxy, dyaw) = error(&moved, &here);
+    assert!(dxy < 0.012, "{dxy} m from the truth");
+    assert!(moved.translation.x > lagging.translation.x + 0.008);
+    assert!(dyaw < 0.002);
+    let failed = pose(-0.6, 0.1, 0.15);
+    let kept = hector::reverse_checked(&params, &mounted, (&last, &last_points), &points, failed);
+    assert_eq!(kept, failed);
+}
