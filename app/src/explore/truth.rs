@@ -41,7 +41,8 @@ pub struct Truth {
 }
 
 pub struct WallDistances {
-    /// Map wall cells farther than `WALL_TOLERANCE_M` from a true wall (cell indices).
+    /// Map wall cells farther than `WALL_TOLERANCE_M` from a true wall, as the truth's cells
+    /// they fall in (those outside the truth's grid left out).
     pub misplaced_map_walls: Vec<usize>,
     /// True wall cells farther than `WALL_TOLERANCE_M` from an occupied map cell.
     pub missed_true_walls: Vec<usize>,
@@ -51,6 +52,21 @@ pub struct WallDistances {
     pub truth_to_map_faces_m: f64,
     pub all_occupied_m: f64,
     pub p95_m: f64,
+}
+
+impl WallDistances {
+    /// A map that cannot be compared: every distance infinite.
+    fn unmatched() -> WallDistances {
+        WallDistances {
+            misplaced_map_walls: Vec::new(),
+            missed_true_walls: Vec::new(),
+            map_to_truth_m: f64::INFINITY,
+            truth_to_map_m: f64::INFINITY,
+            truth_to_map_faces_m: f64::INFINITY,
+            all_occupied_m: f64::INFINITY,
+            p95_m: f64::INFINITY,
+        }
+    }
 }
 
 impl Truth {
@@ -123,14 +139,24 @@ impl Truth {
     ///   in stays between free and occupied. `truth_to_map_faces_m` asks for map walls there
     ///   too, for comparison (until 2026-12-24 it was the reported distance).
     ///
-    /// Misplaced map walls are reported as the truth's cells they fall in.
+    /// Misplaced map walls are reported as the truth's cells they fall in. A grid on another
+    /// layout than the truth's, or an alignment that is not finite, compares as infinitely far.
     pub fn wall_distances(&self, grid: &OccupancyGrid, truth_from_map: &Pose2) -> WallDistances {
         let n = self.frame.cols * self.frame.rows;
+        let finite = truth_from_map
+            .translation
+            .vector
+            .iter()
+            .all(|v| v.is_finite())
+            && truth_from_map.rotation.angle().is_finite();
+        if grid.data.len() != n || !finite {
+            return WallDistances::unmatched();
+        }
         let occupied: Vec<bool> = grid.data.iter().map(|&v| v >= OCCUPIED_PERCENT).collect();
         let free: Vec<bool> = grid.data.iter().map(|&v| is_free(v)).collect();
         let in_truth = |i: usize| truth_from_map * self.frame.center_in_map(i);
         let (mut map_walls, mut map_occupied) = (Vec::new(), Vec::new());
-        for i in (0..n.min(occupied.len())).filter(|&i| occupied[i]) {
+        for i in (0..n).filter(|&i| occupied[i]) {
             map_occupied.push(in_truth(i));
             if self.frame.neighbours(i).any(|(j, _)| free[j]) {
                 map_walls.push(in_truth(i));
@@ -140,26 +166,26 @@ impl Truth {
             .filter(|&i| self.reference_walls[i])
             .map(|i| self.frame.center_in_map(i))
             .collect();
-        let from_map_walls = nearest_distances(&map_walls, &true_walls);
-        let from_map_occupied = nearest_distances(&map_occupied, &true_walls);
-        let to_map = nearest_distances(&true_walls, &map_occupied);
-        let to_map_walls = nearest_distances(&true_walls, &map_walls);
+        let from_map_walls_m = nearest_distances(&map_walls, &true_walls);
+        let from_map_occupied_m = nearest_distances(&map_occupied, &true_walls);
+        let to_map_m = nearest_distances(&true_walls, &map_occupied);
+        let to_map_walls_m = nearest_distances(&true_walls, &map_walls);
         let beyond = |d: f64| d > WALL_TOLERANCE_M + 1e-6;
         let misplaced_map_walls = map_walls
             .iter()
-            .zip(&from_map_walls)
+            .zip(&from_map_walls_m)
             .filter(|(_, d)| beyond(**d))
             .filter_map(|(p, _)| self.frame.cell_of(*p))
             .collect();
         let missed_true_walls = (0..n)
             .filter(|&i| self.reference_walls[i])
-            .zip(&to_map)
+            .zip(&to_map_m)
             .filter(|(_, d)| beyond(**d))
             .map(|(i, _)| i)
             .collect();
         let max = |d: &[f64]| d.iter().copied().fold(0.0, f64::max);
-        let truth_to_map = max(&to_map);
-        let mut all: Vec<f64> = from_map_walls.iter().chain(&to_map).copied().collect();
+        let truth_to_map = max(&to_map_m);
+        let mut all: Vec<f64> = from_map_walls_m.iter().chain(&to_map_m).copied().collect();
         all.sort_by(f64::total_cmp);
         let p95_m = all
             .get(all.len() * 95 / 100)
@@ -168,10 +194,10 @@ impl Truth {
         WallDistances {
             misplaced_map_walls,
             missed_true_walls,
-            map_to_truth_m: max(&from_map_walls),
+            map_to_truth_m: max(&from_map_walls_m),
             truth_to_map_m: truth_to_map,
-            truth_to_map_faces_m: max(&to_map_walls),
-            all_occupied_m: max(&from_map_occupied).max(truth_to_map),
+            truth_to_map_faces_m: max(&to_map_walls_m),
+            all_occupied_m: max(&from_map_occupied_m).max(truth_to_map),
             p95_m,
         }
     }
@@ -259,6 +285,17 @@ mod tests {
         // its far end moves by up to 1.1 cm.
         assert!(turned.map_to_truth_m > 0.004 && turned.map_to_truth_m < 0.012);
         assert!(turned.misplaced_map_walls.is_empty() && turned.missed_true_walls.is_empty());
+    }
+
+    #[test]
+    fn a_map_on_another_grid_or_a_broken_alignment_is_infinitely_far() {
+        let truth = wall_truth();
+        let mut small = map(|_, _| None);
+        small.data.truncate(N * N / 2);
+        let other = truth.wall_distances(&small, &Pose2::identity());
+        assert!(other.map_to_truth_m.is_infinite() && other.truth_to_map_m.is_infinite());
+        let nan = truth.wall_distances(&map(|_, _| None), &Pose2::translation(f64::NAN, 0.0));
+        assert!(nan.map_to_truth_m.is_infinite());
     }
 
     #[test]

@@ -128,7 +128,8 @@ impl HectorSlam {
                 best_match(&self.map, &self.params, points, &starts)
             }
         };
-        let pose = if self.params.symmetric_updates && self.needs_map_update(&pose) {
+        let update_map = self.needs_map_update(&pose);
+        let pose = if self.params.symmetric_updates && update_map {
             self.symmetric(points, pose)
         } else {
             pose
@@ -142,7 +143,7 @@ impl HectorSlam {
             stamp,
             world_from_robot: pose,
         });
-        if self.needs_map_update(&pose) {
+        if update_map {
             self.integrate(points, &pose);
             if self.params.symmetric_updates {
                 self.last_map_update_points = points.to_vec();

@@ -46,20 +46,26 @@ pub fn endpoints_in_robot_deskewed(
         .collect()
 }
 
-/// Neighbouring returns this much apart (a fraction of the range) are on one surface.
+/// Neighbouring returns this much apart (a fraction of the range) may be on one surface.
 const SAME_SURFACE_FRACTION: f32 = 0.1;
+/// ... if the range also bends by at most this (the second difference over the three beams, a
+/// fraction of the range): a wall seen at up to about 80 deg of incidence bends by 2 % a
+/// degree, the noise of three returns (1 % each) by 2.4 % (one sigma); a table leg 0.2 m
+/// before a wall 3 m off bends by 14 %.
+const SAME_SURFACE_BEND: f32 = 0.05;
 
 /// `scan` with each range replaced by the mean of its own and its two neighbours' where all
-/// three are valid and within [`SAME_SURFACE_FRACTION`] of it (one surface; a range that
-/// changes linearly across the beams, a wall seen at a slant, keeps its value). Edges, thin
-/// objects hit by one beam and the first and last beam of a scan that is not a full turn are
-/// left as they are.
+/// three are valid, within [`SAME_SURFACE_FRACTION`] of it and bend by at most
+/// [`SAME_SURFACE_BEND`] (one surface; a range that changes linearly across the beams, a wall
+/// seen at a slant, keeps its value). Edges, thin objects hit by one beam (also in front of a
+/// wall a little behind them) and the first and last beam of a scan that is not a full turn
+/// are left as they are.
 ///
 /// For a laser whose range noise grows with the range (an RPLiDAR's 1 %): the mean of three
 /// divides the noise by sqrt(3). Scan-to-map matching on a map drawn from noisy scans is
 /// pulled back toward where those scans were taken, a little each map update. In the
 /// simulated buildings (sites 0-3) the SLAM's trajectory came out too small with the
-/// raw ranges (0.9-1.2 %), 0.4-0.9 % with these, and 0-0.4 % with a tenth of the noise.
+/// raw ranges (0.9-1.2 %), 0.4-1.0 % with these, and 0-0.4 % with a tenth of the noise.
 pub fn smoothed_ranges(scan: &LaserScan) -> LaserScan {
     let n = scan.ranges_m.len();
     let turn = f64::from(scan.angle_increment_rad.abs()) * n as f64;
@@ -74,7 +80,8 @@ pub fn smoothed_ranges(scan: &LaserScan) -> LaserScan {
             _ => (scan.ranges_m[(i + n - 1) % n], scan.ranges_m[(i + 1) % n]),
         };
         let near = |q: f32| valid(q) && (q - r).abs() <= SAME_SURFACE_FRACTION * r;
-        if n >= 3 && valid(r) && near(before) && near(after) {
+        let bend = (before + after - 2.0 * r).abs();
+        if n >= 3 && valid(r) && near(before) && near(after) && bend <= SAME_SURFACE_BEND * r {
             out.ranges_m[i] = (before + r + after) / 3.0;
         }
     }
@@ -122,6 +129,8 @@ mod tests {
             .map(|i| 4.0 + if i % 2 == 0 { 0.04 } else { -0.04 })
             .collect();
         ranges[100] = 2.0;
+        // A leg 0.2 m before the wall: within 10 % of the wall's ranges, but a bend of 10 %.
+        ranges[140] = 3.8;
         for r in &mut ranges[200..210] {
             *r = 7.0;
         }
@@ -133,9 +142,9 @@ mod tests {
         for i in [0, 1, 50, 150, 250, 359] {
             assert!((out[i] - 4.0).abs() < 0.014, "beam {i}: {}", out[i]);
         }
-        // The leg and its neighbours, the beams on either side of the door edge, the beams next
-        // to the missing return: as they were.
-        for i in [99, 100, 101, 199, 200, 209, 210, 299, 301] {
+        // The legs and the first one's neighbours, the beams on either side of the door edge,
+        // the beams next to the missing return: as they were.
+        for i in [99, 100, 101, 140, 199, 200, 209, 210, 299, 301] {
             assert_eq!(out[i], ranges[i], "beam {i}");
         }
         assert!(out[300].is_infinite());
