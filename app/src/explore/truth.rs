@@ -157,9 +157,10 @@ impl Truth {
         let in_truth = |i: usize| truth_from_map * self.frame.center_in_map(i);
         let (mut map_walls, mut map_occupied) = (Vec::new(), Vec::new());
         for i in (0..n).filter(|&i| occupied[i]) {
-            map_occupied.push(in_truth(i));
+            let p = in_truth(i);
+            map_occupied.push(p);
             if self.frame.neighbours(i).any(|(j, _)| free[j]) {
-                map_walls.push(in_truth(i));
+                map_walls.push(p);
             }
         }
         let true_walls: Vec<Point2<f64>> = (0..n)

@@ -129,10 +129,16 @@ impl HectorSlam {
             }
         };
         let update_map = self.needs_map_update(&pose);
-        let pose = if self.params.symmetric_updates && update_map {
-            self.symmetric(points, pose)
-        } else {
-            pose
+        let pose = match self.last_map_update {
+            Some(last) if self.params.symmetric_updates && update_map => reverse_checked(
+                &self.params,
+                &self.robot_from_laser,
+                &last,
+                &self.last_map_update_points,
+                points,
+                pose,
+            ),
+            _ => pose,
         };
         self.used_odometry |= odometry_prior.is_some();
         if let Some(previous) = self.poses.last() {
@@ -150,19 +156,6 @@ impl HectorSlam {
             }
         }
         pose
-    }
-
-    fn symmetric(&self, points: &[Point2<f64>], pose: Pose2) -> Pose2 {
-        match self.last_map_update {
-            Some(last) => reverse_checked(
-                &self.params,
-                &self.robot_from_laser,
-                (&last, &self.last_map_update_points),
-                points,
-                pose,
-            ),
-            None => pose,
-        }
     }
 
     fn needs_map_update(&self, pose: &Pose2) -> bool {
@@ -216,18 +209,18 @@ impl HectorSlam {
 }
 
 /// The pose of a scan about to update the map (`points` at `pose`), moved halfway to where the
-/// reverse match puts it: the last update's scan (`last`: its pose and endpoints) matched
+/// reverse match puts it: the last update's scan (`last_points` at `last_pose`) matched
 /// against a map of this scan alone. Kept as it is when the two matches disagree by more than
 /// [`SYMMETRIC_MAX_M`] or [`SYMMETRIC_MAX_RAD`] (then one of them failed, not the small pull
 /// they correct).
 pub(super) fn reverse_checked(
     params: &SlamParams,
     robot_from_laser: &Pose2,
-    last: (&Pose2, &[Point2<f64>]),
+    last_pose: &Pose2,
+    last_points: &[Point2<f64>],
     points: &[Point2<f64>],
     pose: Pose2,
 ) -> Pose2 {
-    let (last_pose, last_points) = last;
     if last_points.is_empty() || points.is_empty() {
         return pose;
     }

@@ -68,10 +68,13 @@ const SAME_SURFACE_BEND: f32 = 0.05;
 /// raw ranges (0.9-1.2 %), 0.4-1.0 % with these, and 0-0.4 % with a tenth of the noise.
 pub fn smoothed_ranges(scan: &LaserScan) -> LaserScan {
     let n = scan.ranges_m.len();
-    let turn = f64::from(scan.angle_increment_rad.abs()) * n as f64;
-    let full_turn = turn >= std::f64::consts::TAU - 0.5 * f64::from(scan.angle_increment_rad.abs());
-    let valid = |r: f32| scan.is_valid_range(r);
     let mut out = scan.clone();
+    if n < 3 {
+        return out;
+    }
+    let increment_rad = f64::from(scan.angle_increment_rad.abs());
+    let full_turn = increment_rad * n as f64 >= std::f64::consts::TAU - 0.5 * increment_rad;
+    let valid = |r: f32| scan.is_valid_range(r);
     for i in 0..n {
         let r = scan.ranges_m[i];
         let (before, after) = match (i, full_turn) {
@@ -81,7 +84,7 @@ pub fn smoothed_ranges(scan: &LaserScan) -> LaserScan {
         };
         let near = |q: f32| valid(q) && (q - r).abs() <= SAME_SURFACE_FRACTION * r;
         let bend = (before + after - 2.0 * r).abs();
-        if n >= 3 && valid(r) && near(before) && near(after) && bend <= SAME_SURFACE_BEND * r {
+        if valid(r) && near(before) && near(after) && bend <= SAME_SURFACE_BEND * r {
             out.ranges_m[i] = (before + r + after) / 3.0;
         }
     }

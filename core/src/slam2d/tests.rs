@@ -288,12 +288,12 @@ fn the_reverse_match_moves_a_lagging_pose_halfway_and_leaves_a_failed_one() {
     let last_points = scan_points::endpoints_in_robot(&scan_at(&last), &mounted, 0.4, 30.0);
     let points = scan_points::endpoints_in_robot(&scan_at(&here), &mounted, 0.4, 30.0);
     let lagging = pose(-0.52, 0.1, 0.15);
-    let moved = hector::reverse_checked(&params, &mounted, (&last, &last_points), &points, lagging);
+    let moved = hector::reverse_checked(&params, &mounted, &last, &last_points, &points, lagging);
     let (dxy, dyaw) = error(&moved, &here);
     assert!(dxy < 0.012, "{dxy} m from the truth");
     assert!(moved.translation.x > lagging.translation.x + 0.008);
     assert!(dyaw < 0.002);
     let failed = pose(-0.6, 0.1, 0.15);
-    let kept = hector::reverse_checked(&params, &mounted, (&last, &last_points), &points, failed);
+    let kept = hector::reverse_checked(&params, &mounted, &last, &last_points, &points, failed);
     assert_eq!(kept, failed);
 }
