@@ -4,12 +4,12 @@
 //! (odometry increment when given, else constant velocity), the start candidates without
 //! odometry, Gauss-Newton per level from the coarsest to the finest, the map-update threshold,
 //! and the pose stream; with odometry through the scan, the scan is first corrected for the
-//! robot's motion during it; optionally, each map update's pose is also checked by the reverse
-//! match ([`SlamParams::symmetric_updates`]). No loop closure (Hector has none).
+//! robot's motion during it. No loop closure (Hector has none; [`super::keyframes`] refines a
+//! trajectory afterwards).
 
 use nalgebra::Point2;
 
-use super::matching::{best_match, odometry_step, refine, starts};
+use super::matching::{best_match, odometry_step, starts};
 use super::multires::MultiResolutionMap;
 use super::params::SlamParams;
 use super::scan_points::{endpoints_in_robot, endpoints_in_robot_deskewed, in_world};
@@ -22,11 +22,6 @@ pub struct StampedPose2 {
     pub world_from_robot: Pose2,
 }
 
-/// The reverse match of [`SlamParams::symmetric_updates`] is trusted only within this of the
-/// forward one: the pull it corrects is millimetres per update.
-const SYMMETRIC_MAX_M: f64 = 0.05;
-const SYMMETRIC_MAX_RAD: f64 = 0.02;
-
 /// Hector-style 2D SLAM: scan-to-map matching on a multi-resolution occupancy map.
 #[derive(Debug, Clone)]
 pub struct HectorSlam {
@@ -38,8 +33,6 @@ pub struct HectorSlam {
     last_step: Pose2,
     last_odometry: Option<Pose2>,
     last_map_update: Option<Pose2>,
-    /// The endpoints (robot frame) of the scan of the last map update.
-    last_map_update_points: Vec<Point2<f64>>,
     used_odometry: bool,
 }
 
@@ -56,7 +49,6 @@ impl HectorSlam {
             last_step: Pose2::identity(),
             last_odometry: None,
             last_map_update: None,
-            last_map_update_points: Vec::new(),
             used_odometry: false,
         }
     }
@@ -129,17 +121,6 @@ impl HectorSlam {
             }
         };
         let update_map = self.needs_map_update(&pose);
-        let pose = match self.last_map_update {
-            Some(last) if self.params.symmetric_updates && update_map => reverse_checked(
-                &self.params,
-                &self.robot_from_laser,
-                &last,
-                &self.last_map_update_points,
-                points,
-                pose,
-            ),
-            _ => pose,
-        };
         self.used_odometry |= odometry_prior.is_some();
         if let Some(previous) = self.poses.last() {
             self.last_step = previous.world_from_robot.inverse() * pose;
@@ -151,9 +132,6 @@ impl HectorSlam {
         });
         if update_map {
             self.integrate(points, &pose);
-            if self.params.symmetric_updates {
-                self.last_map_update_points = points.to_vec();
-            }
         }
         pose
     }
@@ -206,39 +184,4 @@ impl HectorSlam {
     pub fn map(&self) -> &MultiResolutionMap {
         &self.map
     }
-}
-
-/// The pose of a scan about to update the map (`points` at `pose`), moved halfway to where the
-/// reverse match puts it: the last update's scan (`last_points` at `last_pose`) matched
-/// against a map of this scan alone. Kept as it is when the two matches disagree by more than
-/// [`SYMMETRIC_MAX_M`] or [`SYMMETRIC_MAX_RAD`] (then one of them failed, not the small pull
-/// they correct).
-pub(super) fn reverse_checked(
-    params: &SlamParams,
-    robot_from_laser: &Pose2,
-    last_pose: &Pose2,
-    last_points: &[Point2<f64>],
-    points: &[Point2<f64>],
-    pose: Pose2,
-) -> Pose2 {
-    if last_points.is_empty() || points.is_empty() {
-        return pose;
-    }
-    let mut map = MultiResolutionMap::new(params.resolution_m, params.levels);
-    let (sensor, endpoints) = in_world(points, &pose, robot_from_laser);
-    map.integrate(
-        sensor,
-        &endpoints,
-        params.log_odds_hit,
-        params.log_odds_free,
-    );
-    let last_in_this = refine(map.levels(), params, last_points, *last_pose, None);
-    // Where this scan is when the last one is where the map has it.
-    let reverse = last_pose * last_in_this.inverse() * pose;
-    let d = pose.inverse() * reverse;
-    if d.translation.vector.norm() > SYMMETRIC_MAX_M || d.rotation.angle().abs() > SYMMETRIC_MAX_RAD
-    {
-        return pose;
-    }
-    pose * Pose2::new(d.translation.vector * 0.5, d.rotation.angle() * 0.5)
 }

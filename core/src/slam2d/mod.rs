@@ -37,6 +37,8 @@ pub mod gauss_newton;
 pub mod graph_slam;
 pub mod grid;
 mod hector;
+pub mod icp;
+pub mod keyframes;
 pub mod matching;
 pub mod multires;
 mod params;

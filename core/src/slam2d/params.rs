@@ -62,15 +62,6 @@ pub struct SlamParams {
     /// Hessian is large across walls and small along a corridor, so the graph bends where the
     /// scans left it free.
     pub match_information_scale: f64,
-    /// At each map update ([`super::HectorSlam`] only), also match the last update's scan
-    /// against a map of this scan alone, and move the pose halfway to what that match says.
-    /// A scan matched against a map of noisy scans is pulled back toward where those were
-    /// taken, a little each update; the reverse match was meant to pull the other way. Off by
-    /// default; on for the simulated A1 (range noise 1 % of the range). There the buildings'
-    /// trajectories came out 0.4-1.0 % too small with smoothed ranges, and 0.6-0.8 % with this
-    /// (sites 0-3: not the cure), while over sites 0-39 the ATE went from 0.043 to 0.040 m and
-    /// the worst wall from 0.161 to 0.142 m.
-    pub symmetric_updates: bool,
 }
 
 impl Default for SlamParams {
@@ -96,7 +87,6 @@ impl Default for SlamParams {
             loop_window_rad: 0.35,
             loop_min_score: 0.55,
             match_information_scale: 1.0,
-            symmetric_updates: false,
         }
     }
 }

@@ -4,6 +4,7 @@
 use nalgebra::{Point2, Vector2};
 
 use super::*;
+use super::{icp, keyframes};
 use crate::types::{LaserScan, OccupancyGrid, Pose2};
 
 /// Walls of a 10 m x 6 m room with a pillar and an alcove, so no pose is ambiguous.
@@ -275,25 +276,106 @@ fn a_scan_taken_while_the_robot_moves_is_matched_once_corrected_for_the_motion()
     );
 }
 
-/// The reverse match of a map update ([`SlamParams::symmetric_updates`]): a scan whose pose is
-/// 2 cm behind the truth is moved back towards it (halfway to where the last update's scan,
-/// matched against a map of this one alone, puts it: that match is good to about a cell's
-/// fifth); 10 cm off, one of the matches failed, and the pose is kept.
+/// [`scan_at`] with the range noise of an RPLiDAR-class laser: 1 % of the range (Gaussian).
+fn noisy_scan_at(world_from_robot: &Pose2, rng: &mut rand_pcg::Pcg64) -> LaserScan {
+    use rand::RngExt;
+    let mut scan = scan_at(world_from_robot);
+    for r in &mut scan.ranges_m {
+        // Box-Muller.
+        let (u1, u2): (f64, f64) = (rng.random_range(1e-12..1.0), rng.random_range(0.0..1.0));
+        let gaussian = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+        *r *= (1.0 + 0.01 * gaussian) as f32;
+    }
+    scan
+}
+
+fn icp_points(scan: &LaserScan) -> Vec<Point2<f64>> {
+    scan_points::endpoints_in_robot(scan, &Pose2::identity(), 0.4, 30.0)
+}
+
 #[test]
-fn the_reverse_match_moves_a_lagging_pose_halfway_and_leaves_a_failed_one() {
-    let params = SlamParams::default();
-    let mounted = Pose2::identity();
-    let last = pose(-1.0, 0.2, 0.1);
-    let here = pose(-0.5, 0.1, 0.15);
-    let last_points = scan_points::endpoints_in_robot(&scan_at(&last), &mounted, 0.4, 30.0);
-    let points = scan_points::endpoints_in_robot(&scan_at(&here), &mounted, 0.4, 30.0);
-    let lagging = pose(-0.52, 0.1, 0.15);
-    let moved = hector::reverse_checked(&params, &mounted, &last, &last_points, &points, lagging);
-    let (dxy, dyaw) = error(&moved, &here);
-    assert!(dxy < 0.012, "{dxy} m from the truth");
-    assert!(moved.translation.x > lagging.translation.x + 0.008);
-    assert!(dyaw < 0.002);
-    let failed = pose(-0.6, 0.1, 0.15);
-    let kept = hector::reverse_checked(&params, &mounted, &last, &last_points, &points, failed);
-    assert_eq!(kept, failed);
+fn icp_recovers_a_known_offset_between_two_scans() {
+    let params = icp::IcpParams::default();
+    let (a, b) = (pose(-1.0, 0.5, 0.2), pose(-0.6, 0.3, 0.35));
+    let target = icp::IcpTarget::new(&icp_points(&scan_at(&a)), &params);
+    let source = icp::IcpTarget::new(&icp_points(&scan_at(&b)), &params);
+    let truth = a.inverse() * b;
+    let start = truth * pose(0.08, -0.06, 0.04);
+    let Some(found) = icp::align(&target, &source, start, &params) else {
+        panic!("no match");
+    };
+    let (dxy, dyaw) = error(&found.target_from_source, &truth);
+    assert!(dxy < 0.002 && dyaw < 0.001, "{dxy} m, {dyaw} rad off");
+    assert!(found.inliers > source.len() / 2);
+}
+
+/// The story of `keyframes`: with the range noise of an RPLiDAR, the keyframe graph of ICP
+/// matches between HectorSlam's scans brings a walk nearer the true path than HectorSlam's own
+/// poses (in the simulated buildings the gain is larger: there HectorSlam's path also comes
+/// out short, which this room does not reproduce).
+#[test]
+fn the_keyframe_graph_brings_a_noisy_walk_nearer_the_true_path() {
+    let (mut hector_sum, mut refined_sum) = (0.0, 0.0);
+    for seed in 1..=4 {
+        let (hector_m, refined_m) = keyframe_walk(seed);
+        assert!(refined_m < 0.015, "seed {seed}: {refined_m} m");
+        hector_sum += hector_m;
+        refined_sum += refined_m;
+    }
+    assert!(
+        refined_sum < 0.8 * hector_sum,
+        "mean {} m refined, {} m HectorSlam",
+        refined_sum / 4.0,
+        hector_sum / 4.0
+    );
+}
+
+/// A walk back and forth along the room, 5 cm a scan (8 m, about 20 keyframes), with noisy
+/// ranges: the RMS position error of HectorSlam's keyframe poses and of the refined ones.
+fn keyframe_walk(seed: u64) -> (f64, f64) {
+    use rand::SeedableRng;
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let mut slam = HectorSlam::new(SlamParams::default());
+    let mut keyframes = keyframes::Keyframes::new(keyframes::KeyframeParams::default());
+    let mut truths = Vec::new();
+    for k in 0..=160 {
+        let x = -3.5 + 0.05 * (k as f64).min(160.0 - k as f64);
+        let truth = pose(x, -1.0 + 0.002 * k as f64, 0.1);
+        let scan = noisy_scan_at(&truth, &mut rng);
+        let estimate = slam.update(&scan, None);
+        if keyframes.wants(&estimate) {
+            keyframes.add(&icp_points(&scan), estimate);
+            truths.push(truth);
+        }
+    }
+    let refined = keyframes.refine();
+    assert!(refined.matches >= keyframes.len(), "{refined:?}");
+    // The world frame is the first keyframe's pose.
+    let first = truths[0].inverse();
+    let rms = |poses: &[Pose2]| -> f64 {
+        let sum: f64 = poses
+            .iter()
+            .zip(&truths)
+            .map(|(p, t)| error(p, &(first * t)).0.powi(2))
+            .sum();
+        (sum / poses.len() as f64).sqrt()
+    };
+    let front_end: Vec<Pose2> = keyframes.front_end_poses().collect();
+    (rms(&front_end), rms(&refined.world_from_robot))
+}
+
+/// A front end that turned a keyframe 15 degrees off: the ICP match lies farther from it than
+/// a front end drifts (or fails), so it is rejected and the graph keeps the front end's poses.
+#[test]
+fn a_keyframe_match_far_from_the_front_end_is_rejected() {
+    let mut keyframes = keyframes::Keyframes::new(keyframes::KeyframeParams::default());
+    let (a, b) = (pose(-2.0, 0.0, 0.0), pose(-1.5, 0.0, 0.0));
+    keyframes.add(&icp_points(&scan_at(&a)), a);
+    let wrong = pose(-1.5, 0.0, 0.25);
+    assert!(keyframes.wants(&wrong));
+    keyframes.add(&icp_points(&scan_at(&b)), wrong);
+    let refined = keyframes.refine();
+    assert_eq!((refined.matches, refined.rejected), (0, 1));
+    let (dxy, _) = error(&refined.world_from_robot[1], &wrong);
+    assert!(dxy < 1e-6, "moved by {dxy} m");
 }
