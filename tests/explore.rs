@@ -69,7 +69,8 @@ fn the_ugv_explores_a_small_building_and_the_drone_path_keeps_its_safety_radius(
 }
 
 /// With Hector SLAM in the loop the map, the planner and the robot's goals are in the SLAM's
-/// frame; the trajectory error against the simulator's truth is reported.
+/// frame; the trajectory error against the simulator's truth is reported. At the end the
+/// keyframe graph refines the trajectory and the map is drawn again: within the bar.
 #[test]
 fn with_hector_slam_in_the_loop_the_ugv_still_explores_and_reports_its_trajectory_error() {
     let out = sitescan(&[
@@ -92,11 +93,19 @@ fn with_hector_slam_in_the_loop_the_ugv_still_explores_and_reports_its_trajector
     assert_eq!(r["stop_reason"], "no_reachable_frontier", "{r}");
     assert_eq!(r["collisions"], 0);
     let ate = r["ate_rmse_m"].as_f64().expect("an ATE with SLAM");
-    assert!(ate > 0.0 && ate < 0.15, "ATE {ate} m");
+    assert!(ate > 0.0 && ate < 0.03, "ATE {ate} m");
+    let graph = &r["keyframe_graph"];
+    let keyframes = graph["keyframes"].as_u64().expect("keyframes");
+    assert!(
+        graph["matches"].as_u64().expect("matches") > 2 * keyframes,
+        "{graph}"
+    );
+    let front_end = graph["front_end_ate_rmse_m"].as_f64().expect("metres");
+    assert!(ate < front_end, "refined {ate} m, HectorSlam {front_end} m");
     let explored = r["explored_fraction"].as_f64().expect("fraction");
-    assert!(explored >= 0.9, "explored {explored}");
+    assert!(explored >= 0.95, "explored {explored}");
     let hausdorff = r["hausdorff_m"].as_f64().expect("metres");
-    assert!(hausdorff < 0.3, "hausdorff {hausdorff}");
+    assert!(hausdorff <= 0.10, "hausdorff {hausdorff}");
     let safety = r["uav_safety_radius_m"].as_f64().expect("metres");
     let true_clearance = r["uav_min_true_clearance_m"].as_f64().expect("metres");
     assert!(

@@ -15,15 +15,16 @@ pub fn print(reports: &[ExploreReport], json: bool) -> anyhow::Result<()> {
         return Ok(());
     }
     println!(
-        "site  mapping    explored  hausdorff  collisions  duration  uav_path  uav_clearance  stop"
+        "site  mapping    explored  hausdorff      ate  collisions  duration  uav_path  uav_clearance  stop"
     );
     for r in reports {
         println!(
-            "{:>4}  {:9}  {:>7.1}%  {:>7.3} m  {:>10}  {:>6.0} s  {:>6} m  {:>11} m  {}",
+            "{:>4}  {:9}  {:>7.1}%  {:>7.3} m  {:>5} m  {:>10}  {:>6.0} s  {:>6} m  {:>11} m  {}",
             r.site,
             r.mapping,
             100.0 * r.explored_fraction,
             r.hausdorff_m,
+            r.ate_rmse_m.map_or("-".into(), |v| format!("{v:.3}")),
             r.collisions,
             r.duration_s,
             r.uav_path_m.map_or("-".into(), |v| format!("{v:.1}")),
@@ -49,6 +50,7 @@ fn summary(reports: &[ExploreReport]) -> serde_json::Value {
         "min_explored_fraction": min(&|r| r.explored_fraction),
         "max_hausdorff_m": max(&|r| r.hausdorff_m),
         "mean_hausdorff_m": reports.iter().map(|r| r.hausdorff_m).sum::<f64>() / n,
+        "max_ate_rmse_m": reports.iter().filter_map(|r| r.ate_rmse_m).reduce(f64::max),
         "total_collisions": reports.iter().map(|r| r.collisions).sum::<u64>(),
         "min_uav_clearance_m": min(&|r| r.uav_min_clearance_m.unwrap_or(0.0)),
         "uav_failures": reports.iter().filter(|r| r.uav_error.is_some()).count(),

@@ -20,6 +20,7 @@
 //! and the pose the mapping gives, never the simulator's world.
 
 mod session;
+mod slam_record;
 mod truth;
 
 pub use session::{ExploreSession, ExploreView};
@@ -92,6 +93,9 @@ pub struct ExploreReport {
     /// 95th percentile of both directed distances together.
     pub wall_distance_p95_m: f64,
     pub ate_rmse_m: Option<f64>,
+    /// With SLAM: the keyframe graph that refined HectorSlam's trajectory before the map was
+    /// drawn again (`core::slam2d::keyframes`), and HectorSlam's own ATE.
+    pub keyframe_graph: Option<KeyframeGraphReport>,
     pub duration_s: f64,
     pub collisions: u64,
     pub walked_m: f64,
@@ -113,6 +117,17 @@ pub struct ExploreReport {
     pub roadmap_nodes: usize,
     pub roadmap_edges: usize,
     pub seconds: f64,
+}
+
+/// What the keyframe graph did (see [`ExploreReport::keyframe_graph`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct KeyframeGraphReport {
+    pub keyframes: usize,
+    /// ICP matches kept as constraints, and rejected (little overlap, or far off HectorSlam's).
+    pub matches: usize,
+    pub rejected: usize,
+    /// HectorSlam's trajectory error before the refinement (`ate_rmse_m` is after).
+    pub front_end_ate_rmse_m: Option<f64>,
 }
 
 /// Runs every site (in parallel, one per core).

@@ -11,8 +11,9 @@ use std::time::Instant;
 
 use crate::map_picture::MapPicture;
 
+use super::slam_record::SlamRecord;
 use super::truth::{Truth, resampled};
-use super::{ExploreReport, Mapping, Sample};
+use super::{ExploreReport, KeyframeGraphReport, Mapping, Sample};
 use nalgebra::Point2;
 use sitescan_core::metrics::trajectory::ate;
 use sitescan_core::plan::brushfire::{Brushfire, Obstacles};
@@ -90,6 +91,10 @@ pub struct ExploreSession<'a> {
     last_slam: Option<(Pose2, Pose2)>,
     /// Per scan: the pose the map used and the true one (for the ATE).
     trajectory: Vec<(Pose2, Pose2)>,
+    /// The SLAM's scans and keyframes, for the map drawn again at the end.
+    record: Option<SlamRecord>,
+    /// What the keyframe graph did, once it refined the map ([`Self::refine_map`]).
+    keyframe_graph: Option<KeyframeGraphReport>,
     collisions: u64,
     goal_frontier: Option<Point2<f64>>,
     /// Backing off along its own track after a collision, until this time at most.
@@ -125,10 +130,7 @@ impl<'a> ExploreSession<'a> {
         let mapper = LogOddsMapper::new(start_xy, MapperParams::default());
         let truth = Truth::new(indoor, mapper.frame(), laser_height_m, start_xy);
         let slam = (mapping == Mapping::Hector).then(|| {
-            let mut slam = HectorSlam::new(SlamParams {
-                symmetric_updates: true,
-                ..SlamParams::default()
-            });
+            let mut slam = HectorSlam::new(SlamParams::default());
             slam.set_robot_from_laser(pose2_from_pose3(&body_from_laser));
             slam
         });
@@ -137,6 +139,9 @@ impl<'a> ExploreSession<'a> {
             slam,
             last_slam: None,
             trajectory: Vec::new(),
+            record: (mapping == Mapping::Hector)
+                .then(|| SlamRecord::new(pose2_from_pose3(&body_from_laser))),
+            keyframe_graph: None,
             seed,
             sim,
             body_from_laser,
@@ -320,6 +325,11 @@ impl<'a> ExploreSession<'a> {
                 self.mapper.insert(scan, |s| {
                     map_from_body * odom0_inv * pose2_from_pose3(&at(s).1) * body_from_laser
                 });
+                if let Some(record) = &mut self.record {
+                    record.add(scan, map_from_body, slam.params(), |s| {
+                        odom0_inv * pose2_from_pose3(&at(s).1)
+                    });
+                }
                 self.last_slam = Some((map_from_body, odom0));
                 self.trajectory.push((map_from_body, truth0));
             }
@@ -349,6 +359,9 @@ impl<'a> ExploreSession<'a> {
         let grid = self.mapper.grid(self.sim.time(), "map");
         let mapping = match self.mapping {
             Mapping::TruePose => "mapped from the true poses",
+            Mapping::Hector if self.keyframe_graph.is_some() => {
+                "Hector SLAM, refined by its keyframe graph"
+            }
             Mapping::Hector => "Hector SLAM",
         };
         ExploreView {
@@ -366,12 +379,50 @@ impl<'a> ExploreSession<'a> {
         }
     }
 
+    /// Once stopped, with SLAM: the keyframe graph refines HectorSlam's trajectory and the map
+    /// is drawn again at its poses (`sitescan_core::slam2d::keyframes`); the view, the drone's
+    /// path and the checks use that map from then on. Does nothing before the stop, without
+    /// SLAM, or a second time.
+    pub fn refine_map(&mut self) {
+        if self.stop_reason.is_none() {
+            return;
+        }
+        let Some(record) = self.record.take() else {
+            return;
+        };
+        let (front_end, reference): (Vec<Pose2>, Vec<Pose2>) =
+            self.trajectory.iter().copied().unzip();
+        let redrawn = record.redrawn(self.start_xy, MapperParams::default());
+        self.mapper = redrawn.mapper;
+        for ((estimate, _), refined) in self.trajectory.iter_mut().zip(&redrawn.map_from_body) {
+            *estimate = *refined;
+        }
+        if let (Some((pose, _)), Some(last)) = (&mut self.last_slam, redrawn.map_from_body.last()) {
+            *pose = *last;
+        }
+        self.walked_in_map = std::iter::once(self.start_xy)
+            .chain(
+                redrawn
+                    .map_from_body
+                    .iter()
+                    .map(|p| Point2::from(p.translation.vector)),
+            )
+            .collect();
+        self.keyframe_graph = Some(KeyframeGraphReport {
+            keyframes: record.keyframes(),
+            matches: redrawn.refined.matches,
+            rejected: redrawn.refined.rejected,
+            front_end_ate_rmse_m: ate(&front_end, &reference).map(|a| a.rmse_m),
+        });
+    }
+
     /// Stops (if it has not), plans the drone's path from the start to the farthest place it
     /// can reach, checks the map against the truth and draws the optional picture.
     pub fn finish(mut self, map_png: Option<&std::path::Path>) -> anyhow::Result<ExploreReport> {
         if self.stop_reason.is_none() {
             self.stop("stopped");
         }
+        self.refine_map();
         let (sim, truth, start_xy) = (&self.sim, &self.truth, self.start_xy);
         let grid = self.mapper.grid(sim.time(), "map");
         // A SLAM map's frame is its own: it is compared with the truth after the rigid
@@ -447,6 +498,7 @@ impl<'a> ExploreSession<'a> {
             hausdorff_all_occupied_m: walls.all_occupied_m,
             wall_distance_p95_m: walls.p95_m,
             ate_rmse_m: alignment.map(|a| a.rmse_m),
+            keyframe_graph: self.keyframe_graph.take(),
             duration_s: sim.elapsed_s(),
             collisions: self.collisions,
             walked_m: sim.walked_m(),

@@ -135,6 +135,9 @@ pub fn explore_worker(
         let before = session.elapsed_s();
         let running = session.advance();
         let t = session.elapsed_s();
+        if !running {
+            session.refine_map();
+        }
         if t >= next_view_s || !running {
             next_view_s = t + VIEW_EVERY_S;
             if tx.send(Ok(session.view())).is_err() {
