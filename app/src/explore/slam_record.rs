@@ -26,6 +26,8 @@ struct Recorded {
 pub struct SlamRecord {
     scans: Vec<Recorded>,
     keyframes: Keyframes,
+    /// Per keyframe, the index of its scan in `scans`.
+    keyframe_scans: Vec<usize>,
     body_from_laser: Pose2,
 }
 
@@ -42,6 +44,7 @@ impl SlamRecord {
         Self {
             scans: Vec::new(),
             keyframes: Keyframes::new(KeyframeParams::default()),
+            keyframe_scans: Vec::new(),
             body_from_laser,
         }
     }
@@ -64,6 +67,7 @@ impl SlamRecord {
                 &start_from_body_at,
             );
             self.keyframes.add(&points, map_from_body);
+            self.keyframe_scans.push(self.scans.len());
         }
         self.scans.push(Recorded {
             scan: scan.clone(),
@@ -78,7 +82,7 @@ impl SlamRecord {
     }
 
     /// Refines the keyframes and draws every scan again into a new mapper (same rules as the
-    /// live one) at its pose moved by its keyframe's correction.
+    /// live one) at its pose moved by the correction of the keyframes around it.
     pub fn redrawn(&self, start_xy: Point2<f64>, mapper: MapperParams) -> Redrawn {
         let refined = self.keyframes.refine();
         let corrections: Vec<Pose2> = refined
@@ -89,11 +93,8 @@ impl SlamRecord {
             .collect();
         let mut out = LogOddsMapper::new(start_xy, mapper);
         let mut map_from_body = Vec::with_capacity(self.scans.len());
-        for r in &self.scans {
-            let correction = corrections
-                .get(r.keyframe)
-                .copied()
-                .unwrap_or_else(Pose2::identity);
+        for (i, r) in self.scans.iter().enumerate() {
+            let correction = self.correction_at(i, r.keyframe, &corrections);
             let pose = correction * r.map_from_body;
             let end_s = last_beam_s(&r.scan);
             out.insert(&r.scan, |s| {
@@ -106,6 +107,24 @@ impl SlamRecord {
             map_from_body,
             refined,
         }
+    }
+
+    /// The correction of scan `i`, after keyframe `k`: the keyframes' corrections before and
+    /// after it, interpolated by the scan's place between their scans.
+    fn correction_at(&self, i: usize, k: usize, corrections: &[Pose2]) -> Pose2 {
+        let Some(before) = corrections.get(k) else {
+            return Pose2::identity();
+        };
+        let (Some(after), Some(&from), Some(&to)) = (
+            corrections.get(k + 1),
+            self.keyframe_scans.get(k),
+            self.keyframe_scans.get(k + 1),
+        ) else {
+            return *before;
+        };
+        let f = (i.saturating_sub(from)) as f64 / (to - from).max(1) as f64;
+        let d = before.inverse() * after;
+        before * along(&d, f)
     }
 }
 
@@ -121,4 +140,22 @@ fn along(end: &Pose2, fraction: f64) -> Pose2 {
         Vector2::from(end.translation.vector * f),
         end.rotation.angle() * f,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_scan_between_two_keyframes_takes_its_share_of_both_corrections() {
+        let mut record = SlamRecord::new(Pose2::identity());
+        record.keyframe_scans = vec![0, 4];
+        let corrections = [Pose2::identity(), Pose2::new(Vector2::new(0.4, 0.0), 0.2)];
+        let halfway = record.correction_at(2, 0, &corrections);
+        assert!((halfway.translation.vector - Vector2::new(0.2, 0.0)).norm() < 1e-12);
+        assert!((halfway.rotation.angle() - 0.1).abs() < 1e-12);
+        let after_the_last = record.correction_at(6, 1, &corrections);
+        assert_eq!(after_the_last, corrections[1]);
+        assert_eq!(record.correction_at(1, 3, &corrections), Pose2::identity());
+    }
 }
