@@ -81,8 +81,15 @@ impl SlamRecord {
         self.keyframes.len()
     }
 
-    /// Refines the keyframes and draws every scan again into a new mapper (same rules as the
-    /// live one) at its pose moved by the correction of the keyframes around it.
+    /// Refines the keyframes and draws every scan again at its pose moved by the correction of
+    /// the keyframes around it: first with only the returns whose range noise is within a
+    /// cell ([`near_range_m`]), then the cells those left unseen from all returns (same rules
+    /// as the live mapper otherwise).
+    ///
+    /// Why: the live map adds up every return, and a wall seen from afar along a corridor
+    /// (noise up to 8 cm) grows a cell into the room that the few near scans do not clear; with
+    /// poses a centimetre off that made walls two cells off the truth (sites 0-59: 6 of 60
+    /// beyond 0.10 m drawn in one pass, 1 in two).
     pub fn redrawn(&self, start_xy: Point2<f64>, mapper: MapperParams) -> Redrawn {
         let refined = self.keyframes.refine();
         let corrections: Vec<Pose2> = refined
@@ -91,22 +98,46 @@ impl SlamRecord {
             .zip(self.keyframes.front_end_poses())
             .map(|(after, before)| after * before.inverse())
             .collect();
-        let mut out = LogOddsMapper::new(start_xy, mapper);
-        let mut map_from_body = Vec::with_capacity(self.scans.len());
-        for (i, r) in self.scans.iter().enumerate() {
-            let correction = self.correction_at(i, r.keyframe, &corrections);
-            let pose = correction * r.map_from_body;
-            let end_s = last_beam_s(&r.scan);
-            out.insert(&r.scan, |s| {
-                pose * along(&r.start_from_end, s / end_s) * self.body_from_laser
-            });
-            map_from_body.push(pose);
-        }
+        let map_from_body: Vec<Pose2> = self
+            .scans
+            .iter()
+            .enumerate()
+            .map(|(i, r)| self.correction_at(i, r.keyframe, &corrections) * r.map_from_body)
+            .collect();
+        let all = self.drawn(&map_from_body, start_xy, mapper.clone());
+        let near_m = near_range_m(&mapper);
+        let out = if near_m < mapper.max_range_m {
+            let near_params = MapperParams {
+                max_range_m: near_m,
+                ..mapper
+            };
+            let near = self.drawn(&map_from_body, start_xy, near_params);
+            near.filled_from(&all).unwrap_or(all)
+        } else {
+            all
+        };
         Redrawn {
             mapper: out,
             map_from_body,
             refined,
         }
+    }
+
+    /// Every scan drawn into a new mapper at its pose.
+    fn drawn(
+        &self,
+        map_from_body: &[Pose2],
+        start_xy: Point2<f64>,
+        params: MapperParams,
+    ) -> LogOddsMapper {
+        let mut out = LogOddsMapper::new(start_xy, params);
+        for (r, pose) in self.scans.iter().zip(map_from_body) {
+            let end_s = last_beam_s(&r.scan);
+            out.insert(&r.scan, |s| {
+                pose * along(&r.start_from_end, s / end_s) * self.body_from_laser
+            });
+        }
+        out
     }
 
     /// The correction of scan `i`, after keyframe `k`: the keyframes' corrections before and
@@ -125,6 +156,15 @@ impl SlamRecord {
         let f = (i.saturating_sub(from)) as f64 / (to - from).max(1) as f64;
         let d = before.inverse() * after;
         before * along(&d, f)
+    }
+}
+
+/// The range within which the mapper's range noise is at most a cell (5 m for 1 % and 0.05 m).
+fn near_range_m(mapper: &MapperParams) -> f64 {
+    if mapper.range_noise_fraction > 0.0 {
+        mapper.cell_m / mapper.range_noise_fraction
+    } else {
+        mapper.max_range_m
     }
 }
 

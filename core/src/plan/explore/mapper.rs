@@ -238,6 +238,23 @@ impl LogOddsMapper {
         }
     }
 
+    /// Takes `other`'s cells where this map has none: a map of near returns completed by one
+    /// of all returns. `None` when the two maps' frames differ.
+    pub fn filled_from(mut self, other: &LogOddsMapper) -> Option<LogOddsMapper> {
+        if self.frame != other.frame {
+            return None;
+        }
+        for i in 0..self.logodds.len() {
+            if !self.seen[i] && other.seen[i] {
+                self.logodds[i] = other.logodds[i];
+                self.seen[i] = true;
+                self.seen_near[i] = other.seen_near[i];
+            }
+        }
+        self.scans = self.scans.max(other.scans);
+        Some(self)
+    }
+
     /// Area of the known free cells ([`is_free`]), square metres.
     pub fn free_area_m2(&self) -> f64 {
         let n = (0..self.logodds.len())
@@ -299,6 +316,68 @@ mod tests {
         // crossed are not free yet, so most of the room, not all of it.
         let free = mapper.free_area_m2();
         assert!(free > 30.0 && free < 36.5, "{free} m2 of a 36 m2 room");
+    }
+
+    /// A map of near returns keeps what it saw and takes from another map only the cells it
+    /// never saw (the far half, the far wall); maps of other frames are not mixed.
+    #[test]
+    fn a_map_of_near_returns_is_completed_by_one_of_all_returns() {
+        let world = TestWorld::empty().square_room(4.0);
+        let mut laser = Laser2d::new(Laser2dConfig::default(), 3);
+        let params = MapperParams {
+            size_m: 12.0,
+            ..MapperParams::default()
+        };
+        let near_params = MapperParams {
+            max_range_m: 3.0,
+            ..params.clone()
+        };
+        let mut near = LogOddsMapper::new(Point2::origin(), near_params);
+        let mut all = LogOddsMapper::new(Point2::origin(), params.clone());
+        for _ in 0..20 {
+            let scan = laser.scan(&world, Time::ZERO, &|_| Pose3::translation(-3.0, 0.0, 0.3));
+            near.insert(&scan, |_| Pose2::translation(-3.0, 0.0));
+            let scan = laser.scan(&world, Time::ZERO, &|_| Pose3::translation(3.0, 0.0, 0.3));
+            all.insert(&scan, |_| Pose2::translation(3.0, 0.0));
+        }
+        let value = |grid: &OccupancyGrid, x: f64| {
+            grid.get(grid.cell_at(Point2::new(x, 0.02)).expect("inside"))
+                .expect("cell")
+        };
+        let near_grid = near.grid(Time::ZERO, "map");
+        assert!(value(&near_grid, -3.99) >= 65 || value(&near_grid, -4.01) >= 65);
+        let filled = near.clone().filled_from(&all).expect("one frame");
+        let (filled, all) = (filled.grid(Time::ZERO, "map"), all.grid(Time::ZERO, "map"));
+        // Beyond 3 m: unseen in the near map, as the map of all returns has them.
+        for x in [0.5, 2.0, 3.0, 3.97, 4.02, 4.07] {
+            assert_eq!(
+                value(&near_grid, x),
+                OccupancyGrid::UNKNOWN,
+                "x {x} beyond 3 m"
+            );
+            assert_eq!(value(&filled, x), value(&all, x), "x {x}");
+        }
+        assert!(is_free(value(&filled, 2.0)));
+        assert!(
+            [3.97, 4.02, 4.07].iter().any(|&x| value(&filled, x) >= 50),
+            "the far wall"
+        );
+        // Within 3 m: the near map's own, also where the other map differs.
+        let near_cells = [-4.02, -3.97, -3.92, -2.0, -0.5];
+        for x in near_cells {
+            assert_eq!(
+                value(&filled, x),
+                value(&near_grid, x),
+                "near cell at x {x}"
+            );
+        }
+        assert!(
+            near_cells
+                .iter()
+                .any(|&x| value(&all, x) != value(&near_grid, x))
+        );
+        let elsewhere = LogOddsMapper::new(Point2::new(1.0, 0.0), params);
+        assert!(near.filled_from(&elsewhere).is_none());
     }
 
     /// A long room seen from one end: the far half is known free in the map, but not in the
