@@ -1,7 +1,8 @@
 //! One exploration run, stepped: the simulator in 0.1 s slices, scans into the mapper (with
 //! Hector SLAM in the loop when asked), a planning round of the explorer every `REPLAN_S` or
 //! when a goal is reached, the goal as waypoints to the base, a back-off along the robot's own
-//! track after a collision; at the end the drone's path and the checks against the truth.
+//! track after a collision; at the end, with SLAM, the map drawn again at the keyframe graph's
+//! poses ([`super::slam_record`]), then the drone's path and the checks against the truth.
 //!
 //! Owns [`ExploreSession`] and [`ExploreView`] (what the workstation draws while it runs).
 //! Does not own the sites, the CLI or the report's keys (the parent module does).
@@ -57,7 +58,8 @@ pub struct ExploreView {
     /// Simulated seconds since the start.
     pub t_s: f64,
     pub grid: OccupancyGrid,
-    /// Where the robot has been (map frame, one point per 0.1 s).
+    /// Where the robot has been (map frame, one point per 0.1 s; once the SLAM map is redrawn,
+    /// one per scan at its refined pose).
     pub walked_in_map: Vec<Point2<f64>>,
     pub map_from_robot: Pose2,
     /// Where the robot started (the drone takes off there).
@@ -392,7 +394,7 @@ impl<'a> ExploreSession<'a> {
         };
         let (front_end, reference): (Vec<Pose2>, Vec<Pose2>) =
             self.trajectory.iter().copied().unzip();
-        let redrawn = record.redrawn(self.start_xy, MapperParams::default());
+        let redrawn = record.redrawn(self.start_xy, self.mapper.params().clone());
         self.mapper = redrawn.mapper;
         for ((estimate, _), refined) in self.trajectory.iter_mut().zip(&redrawn.map_from_body) {
             *estimate = *refined;

@@ -112,7 +112,7 @@ impl SlamRecord {
                 ..mapper
             };
             let near = self.drawn(&map_from_body, start_xy, near_params);
-            near.filled_from(&all).unwrap_or(all)
+            all.clone().overlaid_with(&near).unwrap_or(all)
         } else {
             all
         };
@@ -175,7 +175,11 @@ fn last_beam_s(scan: &LaserScan) -> f64 {
 
 /// The pose a fraction of the way from the identity to `end` (translation and turn linearly).
 fn along(end: &Pose2, fraction: f64) -> Pose2 {
-    let f = fraction.clamp(0.0, 1.0);
+    let f = if fraction.is_finite() {
+        fraction.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     Pose2::new(
         Vector2::from(end.translation.vector * f),
         end.rotation.angle() * f,
@@ -190,10 +194,14 @@ mod tests {
     fn a_scan_between_two_keyframes_takes_its_share_of_both_corrections() {
         let mut record = SlamRecord::new(Pose2::identity());
         record.keyframe_scans = vec![0, 4];
-        let corrections = [Pose2::identity(), Pose2::new(Vector2::new(0.4, 0.0), 0.2)];
+        let before = Pose2::new(Vector2::new(1.0, -2.0), 0.5);
+        let step = Pose2::new(Vector2::new(0.4, 0.0), 0.2);
+        let corrections = [before, before * step];
         let halfway = record.correction_at(2, 0, &corrections);
-        assert!((halfway.translation.vector - Vector2::new(0.2, 0.0)).norm() < 1e-12);
-        assert!((halfway.rotation.angle() - 0.1).abs() < 1e-12);
+        let expected = before * Pose2::new(Vector2::new(0.2, 0.0), 0.1);
+        assert!((halfway.translation.vector - expected.translation.vector).norm() < 1e-12);
+        assert!((halfway.rotation.angle() - 0.6).abs() < 1e-12);
+        assert_eq!(record.correction_at(0, 0, &corrections), before);
         let after_the_last = record.correction_at(6, 1, &corrections);
         assert_eq!(after_the_last, corrections[1]);
         assert_eq!(record.correction_at(1, 3, &corrections), Pose2::identity());

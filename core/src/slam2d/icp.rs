@@ -1,7 +1,7 @@
 //! Point-to-line ICP between two 2D point sets (scans in their robot frames).
 //!
 //! Owns the target's line normals (from its nearest neighbours) and the robust Gauss-Newton
-//! alignment of a source onto it. Does not own which scans are aligned ([`super::refine`]).
+//! alignment of a source onto it. Does not own which scans are aligned ([`super::keyframes`]).
 //! Unlike a match against a log-odds grid, the points are compared as they were measured, so
 //! range noise spreads the match but does not shift it.
 
@@ -64,7 +64,8 @@ impl IcpTarget {
                     tree.nearest_n_within::<SquaredEuclidean>(&[p.x, p.y], radius2, k, false);
                 let neighbours: Vec<Point2<f64>> =
                     near.iter().map(|n| points[n.item as usize]).collect();
-                // Facing the sensor at the origin, so that the two faces of a wall differ.
+                // Facing the robot frame's origin (near the sensor), so that the two faces of a wall
+                // differ.
                 line_normal(&neighbours).map(|n| if n.dot(&p.coords) > 0.0 { -n } else { n })
             })
             .collect();
@@ -118,8 +119,9 @@ pub struct IcpMatch {
     pub target_from_source: Pose2,
     /// Source points with a partner at the end.
     pub inliers: usize,
-    /// The Gauss-Newton Hessian at the end (robust weights, m^-2 units per point): how well
-    /// each direction of `(x, y, yaw)` is pinned.
+    /// The Gauss-Newton Hessian at the end (robust weights, sum over the inliers of J^T J):
+    /// how well each direction of `(x, y, yaw)` is pinned; divided by the residual's variance
+    /// it is an information.
     pub hessian: Matrix3<f64>,
     /// Root mean square of the inliers' point-to-line residuals.
     pub rms_m: f64,
@@ -133,7 +135,7 @@ const MIN_NORMAL_COS: f64 = std::f64::consts::FRAC_1_SQRT_2;
 /// Gauss-Newton with a Geman-McClure kernel. Source points without a normal, and partners
 /// whose normals disagree, are left out. A direction no normal pins (along a corridor) keeps
 /// the start's value and shows as nil in the Hessian. `None` when fewer than three points find
-/// a partner.
+/// a partner, or the Hessian cannot be inverted, or the step is not finite.
 pub fn align(
     target: &IcpTarget,
     source: &IcpTarget,

@@ -11,7 +11,7 @@
 //! ([`ChainPreconditioner`]), so conjugate gradients only has to resolve what the loops add (a
 //! block-Jacobi preconditioner needed about as many iterations as there are nodes on a long
 //! chain). Node 0 is held fixed.
-//! Does not own where constraints come from ([`super::GraphSlam`]).
+//! Does not own where constraints come from ([`super::GraphSlam`], [`super::keyframes`]).
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 

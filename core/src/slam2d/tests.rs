@@ -364,18 +364,30 @@ fn keyframe_walk(seed: u64) -> (f64, f64) {
     (rms(&front_end), rms(&refined.world_from_robot))
 }
 
-/// A front end that turned a keyframe 15 degrees off: the ICP match lies farther from it than
-/// a front end drifts (or fails), so it is rejected and the graph keeps the front end's poses.
+/// A front end that turned a keyframe 0.12 rad off: ICP finds the true pose from there, but it
+/// lies farther from the front end's than a front end drifts (0.1 rad), so the match is
+/// rejected and the graph keeps the front end's poses.
 #[test]
 fn a_keyframe_match_far_from_the_front_end_is_rejected() {
-    let mut keyframes = keyframes::Keyframes::new(keyframes::KeyframeParams::default());
+    let params = keyframes::KeyframeParams::default();
     let (a, b) = (pose(-2.0, 0.0, 0.0), pose(-1.5, 0.0, 0.0));
-    keyframes.add(&icp_points(&scan_at(&a)), a);
-    let wrong = pose(-1.5, 0.0, 0.25);
+    let wrong = pose(-1.5, 0.0, 0.12);
+    let (points_a, points_b) = (icp_points(&scan_at(&a)), icp_points(&scan_at(&b)));
+    let found = icp::align(
+        &icp::IcpTarget::new(&points_a, &params.icp),
+        &icp::IcpTarget::new(&points_b, &params.icp),
+        a.inverse() * wrong,
+        &params.icp,
+    )
+    .expect("a match");
+    let (dxy, dyaw) = error(&found.target_from_source, &(a.inverse() * b));
+    assert!(dxy < 0.01 && dyaw < 0.005, "ICP off by {dxy} m, {dyaw} rad");
+    let mut keyframes = keyframes::Keyframes::new(params);
+    keyframes.add(&points_a, a);
     assert!(keyframes.wants(&wrong));
-    keyframes.add(&icp_points(&scan_at(&b)), wrong);
+    keyframes.add(&points_b, wrong);
     let refined = keyframes.refine();
     assert_eq!((refined.matches, refined.rejected), (0, 1));
-    let (dxy, _) = error(&refined.world_from_robot[1], &wrong);
-    assert!(dxy < 1e-6, "moved by {dxy} m");
+    let (dxy, dyaw) = error(&refined.world_from_robot[1], &wrong);
+    assert!(dxy < 1e-6 && dyaw < 1e-9, "moved by {dxy} m, {dyaw} rad");
 }

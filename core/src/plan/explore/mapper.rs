@@ -238,21 +238,26 @@ impl LogOddsMapper {
         }
     }
 
-    /// Takes `other`'s cells where this map has none: a map of near returns completed by one
-    /// of all returns. `None` when the two maps' frames differ.
-    pub fn filled_from(mut self, other: &LogOddsMapper) -> Option<LogOddsMapper> {
-        if self.frame != other.frame {
+    /// Takes `near`'s cells wherever it saw them, keeps its own elsewhere: a map of all
+    /// returns overlaid with one of the near returns (a map drawn again at the end of a run).
+    /// `None` when the two maps' frames differ.
+    pub fn overlaid_with(mut self, near: &LogOddsMapper) -> Option<LogOddsMapper> {
+        if self.frame != near.frame {
             return None;
         }
         for i in 0..self.logodds.len() {
-            if !self.seen[i] && other.seen[i] {
-                self.logodds[i] = other.logodds[i];
+            if near.seen[i] {
+                self.logodds[i] = near.logodds[i];
                 self.seen[i] = true;
-                self.seen_near[i] = other.seen_near[i];
+                self.seen_near[i] = near.seen_near[i];
             }
         }
-        self.scans = self.scans.max(other.scans);
+        self.scans = self.scans.max(near.scans);
         Some(self)
+    }
+
+    pub fn params(&self) -> &MapperParams {
+        &self.params
     }
 
     /// Area of the known free cells ([`is_free`]), square metres.
@@ -321,7 +326,7 @@ mod tests {
     /// A map of near returns keeps what it saw and takes from another map only the cells it
     /// never saw (the far half, the far wall); maps of other frames are not mixed.
     #[test]
-    fn a_map_of_near_returns_is_completed_by_one_of_all_returns() {
+    fn a_map_of_all_returns_overlaid_with_the_near_returns_keeps_what_they_saw() {
         let world = TestWorld::empty().square_room(4.0);
         let mut laser = Laser2d::new(Laser2dConfig::default(), 3);
         let params = MapperParams {
@@ -346,7 +351,7 @@ mod tests {
         };
         let near_grid = near.grid(Time::ZERO, "map");
         assert!(value(&near_grid, -3.99) >= 65 || value(&near_grid, -4.01) >= 65);
-        let filled = near.clone().filled_from(&all).expect("one frame");
+        let filled = all.clone().overlaid_with(&near).expect("one frame");
         let (filled, all) = (filled.grid(Time::ZERO, "map"), all.grid(Time::ZERO, "map"));
         // Beyond 3 m: unseen in the near map, as the map of all returns has them.
         for x in [0.5, 2.0, 3.0, 3.97, 4.02, 4.07] {
@@ -377,7 +382,7 @@ mod tests {
                 .any(|&x| value(&all, x) != value(&near_grid, x))
         );
         let elsewhere = LogOddsMapper::new(Point2::new(1.0, 0.0), params);
-        assert!(near.filled_from(&elsewhere).is_none());
+        assert!(elsewhere.overlaid_with(&near).is_none());
     }
 
     /// A long room seen from one end: the far half is known free in the map, but not in the
