@@ -187,7 +187,7 @@ fn a_turn_of_80_degrees_in_place_is_found_without_odometry() {
 #[test]
 fn laps_of_the_room_close_loops_and_stay_on_the_true_path() {
     let mut slam = GraphSlam::new(SlamParams::default());
-    let first = pose(-3.0, 0.0, -std::f64::consts::FRAC_PI_2);
+    let first = pose(-3.0, 0.0, -std::f64::consts::FRAC_PI_3);
     let per_lap = 40;
     let mut truths = Vec::new();
     for k in 0..3 * per_lap {
@@ -390,4 +390,33 @@ fn a_keyframe_match_far_from_the_front_end_is_rejected() {
     assert_eq!((refined.matches, refined.rejected), (0, 1));
     let (dxy, dyaw) = error(&refined.world_from_robot[1], &wrong);
     assert!(dxy < 1e-6 && dyaw < 1e-9, "moved by {dxy} m, {dyaw} rad");
+}
+
+/// Two keyframes in a corridor along x, the second turned 60 degrees, which the front end
+/// puts 5 cm across the corridor. ICP pins only the across direction (neither keyframe's x
+/// or y), so the graph must turn the match's information into the constraint's frame to take
+/// those 5 cm out; along the corridor the front end's step stands.
+#[test]
+fn a_corridor_match_turned_60_degrees_pins_the_keyframe_across_the_corridor() {
+    let walls: Vec<Point2<f64>> = (-120..=120)
+        .flat_map(|i| {
+            let x = f64::from(i) * 0.05;
+            [Point2::new(x, 1.0), Point2::new(x, -1.0)]
+        })
+        .collect();
+    let seen_from = |world_from_robot: &Pose2| -> Vec<Point2<f64>> {
+        let robot_from_world = world_from_robot.inverse();
+        walls.iter().map(|p| robot_from_world * p).collect()
+    };
+    let truth = pose(0.3, 0.0, std::f64::consts::FRAC_PI_3);
+    let front_end = pose(0.3 + 0.04, 0.05, std::f64::consts::FRAC_PI_3);
+    let mut keyframes = keyframes::Keyframes::new(keyframes::KeyframeParams::default());
+    keyframes.add(&seen_from(&Pose2::identity()), Pose2::identity());
+    assert!(keyframes.wants(&front_end));
+    keyframes.add(&seen_from(&truth), front_end);
+    let refined = keyframes.refine();
+    assert_eq!((refined.matches, refined.rejected), (1, 0));
+    let b = refined.world_from_robot[1].translation.vector;
+    assert!(b.y.abs() < 0.005, "across the corridor {} m off", b.y);
+    assert!((b.x - 0.34).abs() < 0.005, "along the corridor {} m", b.x);
 }
