@@ -187,7 +187,7 @@ fn a_turn_of_80_degrees_in_place_is_found_without_odometry() {
 #[test]
 fn laps_of_the_room_close_loops_and_stay_on_the_true_path() {
     let mut slam = GraphSlam::new(SlamParams::default());
-    let first = pose(-3.0, 0.0, -std::f64::consts::FRAC_PI_3);
+    let first = pose(-3.0, 0.0, -std::f64::consts::FRAC_PI_2);
     let per_lap = 40;
     let mut truths = Vec::new();
     for k in 0..3 * per_lap {
