@@ -21,11 +21,14 @@ use nalgebra::{Matrix3, Point2, Vector2};
 use super::StampedPose2;
 use super::branch_and_bound::{Found, PrecomputedGrids};
 use super::gauss_newton::{hessian, score};
-use super::matching::{best_match, odometry_step, refine, starts};
+use super::matching::{
+    SubSampled, best_match, odometry_step, refine, starts, sub_sampled_thresholds,
+};
 use super::multires::MultiResolutionMap;
 use super::params::SlamParams;
 use super::pose_graph::{Constraint, PoseGraph};
 use super::scan_points::{endpoints_in_robot, in_world};
+use super::step_sizes::StepSizes;
 use crate::types::{LaserScan, OccupancyGrid, Pose2, Time};
 
 /// Every this many scans, one loop search (each costs a small map and its precomputed grids).
@@ -81,6 +84,8 @@ pub struct GraphSlam {
     /// Indices of the active submaps, oldest (the one matched against) first.
     active: Vec<usize>,
     last_step: Pose2,
+    /// The recent steps, for a sub-sampled log's thresholds.
+    step_sizes: StepSizes,
     last_odometry: Option<Pose2>,
     last_insert: Option<Pose2>,
     used_odometry: bool,
@@ -101,6 +106,7 @@ impl GraphSlam {
             submaps: Vec::new(),
             active: Vec::new(),
             last_step: Pose2::identity(),
+            step_sizes: StepSizes::default(),
             last_odometry: None,
             last_insert: None,
             used_odometry: false,
@@ -154,6 +160,8 @@ impl GraphSlam {
         let odometry_step = odometry_step(odometry_prior, self.last_odometry);
         let matched = match self.active.first().map(|&s| &self.submaps[s].map) {
             Some(map) => {
+                let thresholds =
+                    sub_sampled_thresholds(&self.step_sizes, &self.params, odometry_step);
                 let starts = starts(
                     map,
                     &self.params,
@@ -161,8 +169,13 @@ impl GraphSlam {
                     &points,
                     &self.last_step,
                     odometry_step,
+                    thresholds.as_ref(),
                 );
-                let pose = best_match(map, &self.params, &points, &starts);
+                let sub_sampled = thresholds.as_ref().map(|thresholds| SubSampled {
+                    previous: &previous_frontend,
+                    thresholds,
+                });
+                let pose = best_match(map, &self.params, &points, &starts, sub_sampled);
                 let information = self.information(map.finest(), &points, &pose);
                 (pose, information)
             }
@@ -174,6 +187,7 @@ impl GraphSlam {
         let (frontend_from_robot, information) = matched;
         let step = previous_frontend.inverse() * frontend_from_robot;
         self.last_step = step;
+        self.step_sizes.push(&step);
         self.last_odometry = odometry_prior;
         let world_from_previous = self.graph.nodes()[index - 1];
         self.graph.add_node(world_from_previous * step);

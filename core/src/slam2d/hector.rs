@@ -9,10 +9,11 @@
 
 use nalgebra::Point2;
 
-use super::matching::{best_match, odometry_step, starts};
+use super::matching::{SubSampled, best_match, odometry_step, starts, sub_sampled_thresholds};
 use super::multires::MultiResolutionMap;
 use super::params::SlamParams;
 use super::scan_points::{endpoints_in_robot, endpoints_in_robot_deskewed, in_world};
+use super::step_sizes::StepSizes;
 use crate::types::{LaserScan, OccupancyGrid, Pose2, Time};
 
 /// A pose of the robot at a scan's time: `world_from_robot`, world = the SLAM map frame.
@@ -31,6 +32,8 @@ pub struct HectorSlam {
     poses: Vec<StampedPose2>,
     /// The increment of the last step (`previous_from_current`), for the constant-velocity guess.
     last_step: Pose2,
+    /// The recent steps, for a sub-sampled log's thresholds.
+    step_sizes: StepSizes,
     last_odometry: Option<Pose2>,
     last_map_update: Option<Pose2>,
     used_odometry: bool,
@@ -47,6 +50,7 @@ impl HectorSlam {
             map,
             poses: Vec::new(),
             last_step: Pose2::identity(),
+            step_sizes: StepSizes::default(),
             last_odometry: None,
             last_map_update: None,
             used_odometry: false,
@@ -109,21 +113,30 @@ impl HectorSlam {
             None => odometry_prior.unwrap_or_else(Pose2::identity),
             Some(previous) => {
                 let previous = previous.world_from_robot;
+                let odometry_step = odometry_step(odometry_prior, self.last_odometry);
+                let thresholds =
+                    sub_sampled_thresholds(&self.step_sizes, &self.params, odometry_step);
                 let starts = starts(
                     &self.map,
                     &self.params,
                     &previous,
                     points,
                     &self.last_step,
-                    odometry_step(odometry_prior, self.last_odometry),
+                    odometry_step,
+                    thresholds.as_ref(),
                 );
-                best_match(&self.map, &self.params, points, &starts)
+                let sub_sampled = thresholds.as_ref().map(|thresholds| SubSampled {
+                    previous: &previous,
+                    thresholds,
+                });
+                best_match(&self.map, &self.params, points, &starts, sub_sampled)
             }
         };
         let update_map = self.needs_map_update(&pose);
         self.used_odometry |= odometry_prior.is_some();
         if let Some(previous) = self.poses.last() {
             self.last_step = previous.world_from_robot.inverse() * pose;
+            self.step_sizes.push(&self.last_step);
         }
         self.last_odometry = odometry_prior;
         self.poses.push(StampedPose2 {

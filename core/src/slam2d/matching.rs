@@ -1,15 +1,18 @@
 //! Matching one scan against a multi-resolution map, Hector's way, shared by both pipelines.
 //!
-//! Owns the choice of start poses (odometry, constant velocity, the last pose, the best distinct
-//! poses of the exact search of the window) and Gauss-Newton from each start on every level,
-//! coarsest first, with the weak motion prior; the lowest Eq. 2 cost on the 0.1 m level wins.
+//! Owns the choice of start poses (odometry, constant velocity, the last pose, a step of a
+//! sub-sampled log's size, the best distinct poses of the exact search of the window) and
+//! Gauss-Newton from each start on every level, coarsest first, with the weak motion prior; the
+//! lowest Eq. 2 cost on the 0.1 m level wins, with a sub-sampled log's steps that fall short of
+//! its thresholds ([`super::step_sizes`]) weighed against.
 
-use nalgebra::Point2;
+use nalgebra::{Point2, Vector2};
 
 use super::branch_and_bound::PrecomputedGrids;
 use super::gauss_newton::{PosePrior, cost, match_scan};
 use super::multires::MultiResolutionMap;
 use super::params::SlamParams;
+use super::step_sizes::{StepSizes, StepThresholds};
 use crate::types::Pose2;
 
 /// The odometry's increment `previous_from_current` between two scans, when both have a pose.
@@ -17,10 +20,22 @@ pub fn odometry_step(current: Option<Pose2>, previous: Option<Pose2>) -> Option<
     Some(previous?.inverse() * current?)
 }
 
+/// The thresholds of a sub-sampled log, when matching without odometry, the weight is not 0
+/// and the steps so far show them ([`super::step_sizes`]).
+pub fn sub_sampled_thresholds(
+    sizes: &StepSizes,
+    params: &SlamParams,
+    odometry_step: Option<Pose2>,
+) -> Option<StepThresholds> {
+    let wanted = odometry_step.is_none() && params.step_shortfall_weight_per_point > 0.0;
+    wanted.then(|| sizes.thresholds()).flatten()
+}
+
 /// Start poses for matching against `map`: the odometry prediction alone when odometry is given
 /// (`odometry_step`, `previous_from_current`), else the constant-velocity prediction
-/// (`last_step`), the last pose, and the best distinct poses of the exact search of the whole
-/// window around the last pose on a coarse level ([`search_start`]).
+/// (`last_step`), the last pose, a sub-sampled log's threshold ahead and turned either way
+/// (when `sub_sampled` has them), and the best distinct poses of the exact search of the
+/// whole window around the last pose on a coarse level ([`search_start`]).
 pub fn starts(
     map: &MultiResolutionMap,
     params: &SlamParams,
@@ -28,11 +43,23 @@ pub fn starts(
     points: &[Point2<f64>],
     last_step: &Pose2,
     odometry_step: Option<Pose2>,
+    sub_sampled: Option<&StepThresholds>,
 ) -> Vec<Pose2> {
     if let Some(step) = odometry_step {
         return vec![previous * step];
     }
     let mut starts = vec![previous * last_step, *previous];
+    if let Some(t) = sub_sampled {
+        starts.extend(
+            [
+                Pose2::new(Vector2::new(t.distance_m, 0.0), 0.0),
+                Pose2::new(Vector2::zeros(), t.angle_rad),
+                Pose2::new(Vector2::zeros(), -t.angle_rad),
+            ]
+            .iter()
+            .map(|step| previous * step),
+        );
+    }
     starts.extend(search_start(map, params, previous, points));
     starts
 }
@@ -95,14 +122,23 @@ pub fn search_start(
         .collect()
 }
 
+/// A sub-sampled log's thresholds and the pose its step is measured from (the last scan's).
+#[derive(Debug, Clone, Copy)]
+pub struct SubSampled<'a> {
+    pub previous: &'a Pose2,
+    pub thresholds: &'a StepThresholds,
+}
+
 /// Matches from every start, coarse to fine, and keeps the result of least cost (with the
 /// prior) on [`COMPARE_LEVEL`]. The first start is the prediction and the centre of the motion
-/// prior.
+/// prior. In a sub-sampled log a result whose step falls short of the thresholds costs
+/// `step_shortfall_weight_per_point` per endpoint times the shortfall squared.
 pub fn best_match(
     map: &MultiResolutionMap,
     params: &SlamParams,
     points: &[Point2<f64>],
     starts: &[Pose2],
+    sub_sampled: Option<SubSampled<'_>>,
 ) -> Pose2 {
     let levels = map.levels();
     let compared = levels.get(COMPARE_LEVEL).unwrap_or_else(|| map.finest());
@@ -117,7 +153,11 @@ pub fn best_match(
             continue;
         }
         let pose = refine(levels, params, points, *start, Some(&prior));
-        let c = cost(compared, points, &pose, Some(&prior));
+        let shortfall = sub_sampled.map_or(0.0, |s| {
+            s.thresholds.shortfall(&(s.previous.inverse() * pose))
+        });
+        let c = cost(compared, points, &pose, Some(&prior))
+            + params.step_shortfall_weight_per_point * points.len() as f64 * shortfall.powi(2);
         if c < best.0 {
             best = (c, pose);
         }

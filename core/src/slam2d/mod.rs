@@ -3,7 +3,8 @@
 //!
 //! Owns the map levels ([`grid`], [`multires`]), the bilinear map value and gradient
 //! ([`bilinear`]), Gauss-Newton matching ([`gauss_newton`]), the start search without odometry
-//! and the choice among starts ([`matching`], [`branch_and_bound`]), the map update by ray
+//! and the choice among starts ([`matching`], [`branch_and_bound`], with a sub-sampled log's
+//! step size learned by [`step_sizes`]), the map update by ray
 //! casting ([`ray_update`]), the scan endpoints ([`scan_points`]) and two pipelines: Hector's
 //! own ([`HectorSlam`]: one map, no loop closure) and one that closes loops ([`GraphSlam`]:
 //! the same matching on local submaps, a [`pose_graph`] over every scan, loop constraints found
@@ -46,6 +47,7 @@ mod params;
 pub mod pose_graph;
 pub mod ray_update;
 pub mod scan_points;
+pub mod step_sizes;
 #[cfg(test)]
 mod tests;
 

@@ -41,6 +41,14 @@ pub struct SlamParams {
     /// per m^2 and rad^2: 1 m off the prediction costs as much as 2 % of the endpoints missing
     /// the map, so it only decides what the map leaves open (along a featureless corridor).
     pub prior_weight_per_point: f64,
+    /// Without odometry, in a log that keeps a scan only after a set distance or turn
+    /// ([`super::step_sizes`]): the cost per endpoint of a match whose step falls short of both
+    /// (times the shortfall squared, 1 for no motion). 0.1: staying put costs as much as 10 %
+    /// of the endpoints missing the map, so it decides between poses the map fits about
+    /// equally (along a corridor). 0 turns it off. intel and csail, each from ten first scans
+    /// (`sitescan slam2d`): median ATE 0.22, 0.27, 0.19, 0.53 and 0.95 m on intel at 0.05,
+    /// 0.1, 0.2, 0.3 and 0.5 (4.1 m with 0); 2.0, 0.44, 0.50, 0.61 and 5.4 m on csail (3.6 m).
+    pub step_shortfall_weight_per_point: f64,
     /// Loop closing ([`super::GraphSlam`] only): scans per submap half. A submap takes
     /// `2 * submap_scans` map updates; a new one starts halfway, so the matcher always sees one
     /// with at least `submap_scans` scans. 12: about 12 m of a sub-sampled log, short enough to
@@ -80,6 +88,7 @@ impl Default for SlamParams {
             search_window_m: 2.0,
             search_window_rad: std::f64::consts::PI,
             prior_weight_per_point: 0.02,
+            step_shortfall_weight_per_point: 0.1,
             submap_scans: 12,
             loop_min_scans_back: 48,
             loop_search_distance_m: 10.0,

@@ -4,7 +4,7 @@
 use nalgebra::{Point2, Vector2};
 
 use super::*;
-use super::{icp, keyframes};
+use super::{icp, keyframes, matching, multires, scan_points, step_sizes};
 use crate::types::{LaserScan, OccupancyGrid, Pose2};
 
 /// Walls of a 10 m x 6 m room with a pillar and an alcove, so no pose is ambiguous.
@@ -34,6 +34,16 @@ fn scan_at(world_from_robot: &Pose2) -> LaserScan {
 /// [`scan_at`] taken while the robot moves: beam `i` fires `i * dt_s` after the stamp, from
 /// `world_from_robot_at(i * dt_s)`.
 fn scan_while_moving(world_from_robot_at: &dyn Fn(f64) -> Pose2, dt_s: f64) -> LaserScan {
+    scan_of(&room_segments(), 20.0, world_from_robot_at, dt_s)
+}
+
+/// The scan of a 270 degree, 0.5 degree laser of range `range_max_m` among `segments`.
+fn scan_of(
+    segments: &[[Point2<f64>; 2]],
+    range_max_m: f64,
+    world_from_robot_at: &dyn Fn(f64) -> Pose2,
+    dt_s: f64,
+) -> LaserScan {
     let n = 541;
     let angle_min = -135f64.to_radians();
     let inc = 0.5f64.to_radians();
@@ -42,10 +52,15 @@ fn scan_while_moving(world_from_robot_at: &dyn Fn(f64) -> Pose2, dt_s: f64) -> L
             let at = world_from_robot_at(i as f64 * dt_s);
             let a = at.rotation.angle() + angle_min + i as f64 * inc;
             let dir = Vector2::new(a.cos(), a.sin());
-            room_segments()
+            let r = segments
                 .iter()
                 .filter_map(|[a, b]| ray_hits_segment(at * Point2::origin(), dir, *a, *b))
-                .fold(f64::INFINITY, f64::min) as f32
+                .fold(f64::INFINITY, f64::min);
+            if r <= range_max_m {
+                r as f32
+            } else {
+                f32::INFINITY
+            }
         })
         .collect();
     LaserScan {
@@ -54,7 +69,7 @@ fn scan_while_moving(world_from_robot_at: &dyn Fn(f64) -> Pose2, dt_s: f64) -> L
         angle_increment_rad: inc as f32,
         time_increment_s: dt_s as f32,
         range_min_m: 0.05,
-        range_max_m: 20.0,
+        range_max_m: range_max_m as f32,
         ranges_m,
         ..LaserScan::default()
     }
@@ -180,6 +195,90 @@ fn a_turn_of_80_degrees_in_place_is_found_without_odometry() {
     let estimate = slam.update(&scan_at(&truth), None);
     let (dt, dr) = error(&(pose(-2.0, -1.0, 0.0).inverse() * truth), &estimate);
     assert!(dt < 0.03 && dr < 0.01, "off by {dt} m, {dr} rad");
+}
+
+/// Walls 3 m apart along x, longer than the laser reaches either way, with a pilaster (0.2 m
+/// wide, 0.1 m deep) every metre on both: the same every metre.
+fn corridor_segments() -> Vec<[Point2<f64>; 2]> {
+    let p = Point2::new;
+    let mut segments = vec![
+        [p(-60.0, -1.5), p(60.0, -1.5)],
+        [p(-60.0, 1.5), p(60.0, 1.5)],
+    ];
+    for k in -60..=60 {
+        let x = f64::from(k);
+        for (wall, face) in [(-1.5, -1.1), (1.5, 1.1)] {
+            segments.push([p(x - 0.2, wall), p(x - 0.2, face)]);
+            segments.push([p(x - 0.2, face), p(x + 0.2, face)]);
+            segments.push([p(x + 0.2, face), p(x + 0.2, wall)]);
+        }
+    }
+    segments
+}
+
+/// A log kept the way the Radish logs were, a scan after each metre driven or half radian
+/// turned, in a corridor that looks the same every metre (a corridor's evenly spaced doors),
+/// already mapped from x = 0 to 8 m. Back at x = 3 m the robot crept 0.2 m while it turned
+/// back, and drives on to x = 4 m: constant velocity says it creeps and turns again, and the
+/// map fits the scan as well at x = 3 m as at 4 m. With the log's step size the match goes on
+/// a metre; without it, it stays put.
+#[test]
+fn in_a_corridor_alike_every_metre_the_step_size_of_a_sub_sampled_log_decides_the_match() {
+    let params = SlamParams::default();
+    let walls = corridor_segments();
+    let points = |at: &Pose2| {
+        scan_points::endpoints_in_robot(
+            &scan_of(&walls, 6.0, &|_| *at, 0.0),
+            &Pose2::identity(),
+            params.min_range_m,
+            params.max_range_m,
+        )
+    };
+    let mut map = multires::MultiResolutionMap::new(params.resolution_m, params.levels);
+    for x in 0..=8 {
+        let at = pose(f64::from(x), 0.0, 0.0);
+        let (sensor, endpoints) = scan_points::in_world(&points(&at), &at, &Pose2::identity());
+        map.integrate(
+            sensor,
+            &endpoints,
+            params.log_odds_hit,
+            params.log_odds_free,
+        );
+    }
+    let previous = pose(3.0, 0.0, 0.0);
+    let last_step = pose(0.2, 0.0, -0.5);
+    let truth = pose(4.0, 0.0, 0.0);
+    let scan = points(&truth);
+    let thresholds = step_sizes::StepThresholds {
+        distance_m: 1.0,
+        angle_rad: 0.5,
+    };
+    let matched = |sub_sampled: Option<&step_sizes::StepThresholds>| {
+        let starts = matching::starts(
+            &map,
+            &params,
+            &previous,
+            &scan,
+            &last_step,
+            None,
+            sub_sampled,
+        );
+        let sub_sampled = sub_sampled.map(|thresholds| matching::SubSampled {
+            previous: &previous,
+            thresholds,
+        });
+        matching::best_match(&map, &params, &scan, &starts, sub_sampled)
+    };
+    let (kept_m, kept_rad) = error(&truth, &matched(Some(&thresholds)));
+    assert!(
+        kept_m < 0.2 && kept_rad < 0.02,
+        "off by {kept_m} m, {kept_rad} rad"
+    );
+    let (without_m, _) = error(&truth, &matched(None));
+    assert!(
+        without_m > 0.7,
+        "without the step size off by only {without_m} m"
+    );
 }
 
 /// Three laps of a loop through the room, one scan every ~0.4 m: the laps after the first find
