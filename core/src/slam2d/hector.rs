@@ -70,8 +70,9 @@ impl HectorSlam {
     ///
     /// `odometry_prior` is the robot's odometry pose (`odom_from_robot`) at the scan's time; only
     /// its increment since the previous scan is used, as the matcher's start. Without it the starts
-    /// are the constant-velocity prediction, the last pose and the exact best pose of the search
-    /// window ([`super::matching::starts`]). The first scan defines the world frame (at its odometry pose when given).
+    /// and the choice among them are [`super::matching::starts`] and
+    /// [`super::matching::best_match`]'s. The first scan defines the world frame (at its odometry
+    /// pose when given).
     pub fn update(&mut self, scan: &LaserScan, odometry_prior: Option<Pose2>) -> Pose2 {
         let points = endpoints_in_robot(
             scan,

@@ -49,12 +49,12 @@ pub fn starts(
         return vec![previous * step];
     }
     let mut starts = vec![previous * last_step, *previous];
-    if let Some(t) = sub_sampled {
+    if let Some(thresholds) = sub_sampled {
         starts.extend(
             [
-                Pose2::new(Vector2::new(t.distance_m, 0.0), 0.0),
-                Pose2::new(Vector2::zeros(), t.angle_rad),
-                Pose2::new(Vector2::zeros(), -t.angle_rad),
+                Pose2::new(Vector2::new(thresholds.distance_m(), 0.0), 0.0),
+                Pose2::new(Vector2::zeros(), thresholds.angle_rad()),
+                Pose2::new(Vector2::zeros(), -thresholds.angle_rad()),
             ]
             .iter()
             .map(|step| previous * step),
@@ -156,8 +156,12 @@ pub fn best_match(
         let shortfall = sub_sampled.map_or(0.0, |s| {
             s.thresholds.shortfall(&(s.previous.inverse() * pose))
         });
-        let c = cost(compared, points, &pose, Some(&prior))
-            + params.step_shortfall_weight_per_point * points.len() as f64 * shortfall.powi(2);
+        let penalty = if shortfall > 0.0 {
+            params.step_shortfall_weight_per_point * points.len() as f64 * shortfall.powi(2)
+        } else {
+            0.0
+        };
+        let c = cost(compared, points, &pose, Some(&prior)) + penalty;
         if c < best.0 {
             best = (c, pose);
         }

@@ -249,14 +249,11 @@ fn in_a_corridor_alike_every_metre_the_step_size_of_a_sub_sampled_log_decides_th
     let last_step = pose(0.2, 0.0, -0.5);
     let truth = pose(4.0, 0.0, 0.0);
     let scan = points(&truth);
-    let thresholds = step_sizes::StepThresholds {
-        distance_m: 1.0,
-        angle_rad: 0.5,
-    };
-    let matched = |sub_sampled: Option<&step_sizes::StepThresholds>| {
+    let thresholds = step_sizes::StepThresholds::new(1.0, 0.5);
+    let matched = |params: &SlamParams, sub_sampled: Option<&step_sizes::StepThresholds>| {
         let starts = matching::starts(
             &map,
-            &params,
+            params,
             &previous,
             &scan,
             &last_step,
@@ -267,18 +264,81 @@ fn in_a_corridor_alike_every_metre_the_step_size_of_a_sub_sampled_log_decides_th
             previous: &previous,
             thresholds,
         });
-        matching::best_match(&map, &params, &scan, &starts, sub_sampled)
+        matching::best_match(&map, params, &scan, &starts, sub_sampled)
     };
-    let (kept_m, kept_rad) = error(&truth, &matched(Some(&thresholds)));
+    let (kept_m, kept_rad) = error(&truth, &matched(&params, Some(&thresholds)));
     assert!(
         kept_m < 0.2 && kept_rad < 0.02,
         "off by {kept_m} m, {kept_rad} rad"
     );
-    let (without_m, _) = error(&truth, &matched(None));
+    let (without_m, _) = error(&truth, &matched(&params, None));
     assert!(
         without_m > 0.7,
         "without the step size off by only {without_m} m"
     );
+    // The starts a metre on are there, but without the weight the match stays put all the same.
+    let unweighted = SlamParams {
+        step_shortfall_weight_per_point: 0.0,
+        ..params.clone()
+    };
+    let (unweighted_m, _) = error(&truth, &matched(&unweighted, Some(&thresholds)));
+    assert!(
+        unweighted_m > 0.7,
+        "without the weight off by only {unweighted_m} m"
+    );
+}
+
+/// The starts of a sub-sampled log are its distance threshold ahead of the robot (in the
+/// robot's frame, not the world's) and its angle threshold either way; with odometry, or with
+/// the weight at 0, there are no thresholds at all.
+#[test]
+fn a_sub_sampled_logs_starts_are_its_thresholds_ahead_and_turned_either_way() {
+    let params = SlamParams::default();
+    let map = multires::MultiResolutionMap::new(params.resolution_m, params.levels);
+    let previous = pose(2.0, 1.0, 1.2);
+    let thresholds = step_sizes::StepThresholds::new(1.0, 0.5);
+    let starts = matching::starts(
+        &map,
+        &params,
+        &previous,
+        &[],
+        &Pose2::identity(),
+        None,
+        Some(&thresholds),
+    );
+    for step in [
+        pose(1.0, 0.0, 0.0),
+        pose(0.0, 0.0, 0.5),
+        pose(0.0, 0.0, -0.5),
+    ] {
+        let wanted = previous * step;
+        let (dt, dr) = starts
+            .iter()
+            .map(|s| error(s, &wanted))
+            .fold((f64::INFINITY, f64::INFINITY), |best, e| {
+                if e.0 + e.1 < best.0 + best.1 { e } else { best }
+            });
+        assert!(
+            dt < 1e-9 && dr < 1e-9,
+            "no start at {wanted:?} among {starts:?}"
+        );
+    }
+    let mut sizes = step_sizes::StepSizes::default();
+    for k in 0..40 {
+        sizes.push(&if k % 2 == 0 {
+            pose(1.0, 0.0, 0.0)
+        } else {
+            pose(0.0, 0.0, 0.5)
+        });
+    }
+    assert!(matching::sub_sampled_thresholds(&sizes, &params, None).is_some());
+    let odometry = Some(pose(1.0, 0.0, 0.0));
+    assert!(matching::sub_sampled_thresholds(&sizes, &params, odometry).is_none());
+    let off = SlamParams {
+        step_shortfall_weight_per_point: 0.0,
+        ..params
+    };
+    assert!(matching::sub_sampled_thresholds(&sizes, &off, None).is_none());
 }
 
 /// Three laps of a loop through the room, one scan every ~0.4 m: the laps after the first find
