@@ -21,9 +21,7 @@ use nalgebra::{Matrix3, Point2, Vector2};
 use super::StampedPose2;
 use super::branch_and_bound::{Found, PrecomputedGrids};
 use super::gauss_newton::{hessian, score};
-use super::matching::{
-    SubSampled, best_match, odometry_step, refine, starts, sub_sampled_thresholds,
-};
+use super::matching::{match_next, odometry_step, refine};
 use super::multires::MultiResolutionMap;
 use super::params::SlamParams;
 use super::pose_graph::{Constraint, PoseGraph};
@@ -160,22 +158,15 @@ impl GraphSlam {
         let odometry_step = odometry_step(odometry_prior, self.last_odometry);
         let matched = match self.active.first().map(|&s| &self.submaps[s].map) {
             Some(map) => {
-                let thresholds =
-                    sub_sampled_thresholds(&self.step_sizes, &self.params, odometry_step);
-                let starts = starts(
+                let pose = match_next(
                     map,
                     &self.params,
                     &previous_frontend,
                     &points,
                     &self.last_step,
                     odometry_step,
-                    thresholds.as_ref(),
+                    &self.step_sizes,
                 );
-                let sub_sampled = thresholds.as_ref().map(|thresholds| SubSampled {
-                    previous: &previous_frontend,
-                    thresholds,
-                });
-                let pose = best_match(map, &self.params, &points, &starts, sub_sampled);
                 let information = self.information(map.finest(), &points, &pose);
                 (pose, information)
             }

@@ -9,7 +9,7 @@
 
 use nalgebra::Point2;
 
-use super::matching::{SubSampled, best_match, odometry_step, starts, sub_sampled_thresholds};
+use super::matching::{match_next, odometry_step};
 use super::multires::MultiResolutionMap;
 use super::params::SlamParams;
 use super::scan_points::{endpoints_in_robot, endpoints_in_robot_deskewed, in_world};
@@ -114,23 +114,15 @@ impl HectorSlam {
             None => odometry_prior.unwrap_or_else(Pose2::identity),
             Some(previous) => {
                 let previous = previous.world_from_robot;
-                let odometry_step = odometry_step(odometry_prior, self.last_odometry);
-                let thresholds =
-                    sub_sampled_thresholds(&self.step_sizes, &self.params, odometry_step);
-                let starts = starts(
+                match_next(
                     &self.map,
                     &self.params,
                     &previous,
                     points,
                     &self.last_step,
-                    odometry_step,
-                    thresholds.as_ref(),
-                );
-                let sub_sampled = thresholds.as_ref().map(|thresholds| SubSampled {
-                    previous: &previous,
-                    thresholds,
-                });
-                best_match(&self.map, &self.params, points, &starts, sub_sampled)
+                    odometry_step(odometry_prior, self.last_odometry),
+                    &self.step_sizes,
+                )
             }
         };
         let update_map = self.needs_map_update(&pose);

@@ -20,6 +20,34 @@ pub fn odometry_step(current: Option<Pose2>, previous: Option<Pose2>) -> Option<
     Some(previous?.inverse() * current?)
 }
 
+/// Matches a scan taken after `previous` (the starts of [`starts`], the choice of
+/// [`best_match`]), with a sub-sampled log's thresholds from `sizes` when they apply.
+pub fn match_next(
+    map: &MultiResolutionMap,
+    params: &SlamParams,
+    previous: &Pose2,
+    points: &[Point2<f64>],
+    last_step: &Pose2,
+    odometry_step: Option<Pose2>,
+    sizes: &StepSizes,
+) -> Pose2 {
+    let thresholds = sub_sampled_thresholds(sizes, params, odometry_step);
+    let starts = starts(
+        map,
+        params,
+        previous,
+        points,
+        last_step,
+        odometry_step,
+        thresholds.as_ref(),
+    );
+    let sub_sampled = thresholds.as_ref().map(|thresholds| SubSampled {
+        previous,
+        thresholds,
+    });
+    best_match(map, params, points, &starts, sub_sampled)
+}
+
 /// The thresholds of a sub-sampled log, when matching without odometry, the weight is not 0
 /// and the steps so far show them ([`super::step_sizes`]).
 pub fn sub_sampled_thresholds(

@@ -183,7 +183,9 @@ mod tests {
                 assert_eq!(sizes.thresholds(), None);
             }
         }
-        let t = sizes.thresholds().expect("a sub-sampled log");
+        let Some(t) = sizes.thresholds() else {
+            panic!("no thresholds for a sub-sampled log");
+        };
         assert!((t.distance_m - 1.0).abs() < 0.05, "{t:?}");
         assert!((t.angle_rad - 0.5).abs() < 0.03, "{t:?}");
         // The robot staying put falls short by all of it, half a metre by half, a metre or a

@@ -312,16 +312,11 @@ fn a_sub_sampled_logs_starts_are_its_thresholds_ahead_and_turned_either_way() {
         pose(0.0, 0.0, -0.5),
     ] {
         let wanted = previous * step;
-        let (dt, dr) = starts
-            .iter()
-            .map(|s| error(s, &wanted))
-            .fold((f64::INFINITY, f64::INFINITY), |best, e| {
-                if e.0 + e.1 < best.0 + best.1 { e } else { best }
-            });
-        assert!(
-            dt < 1e-9 && dr < 1e-9,
-            "no start at {wanted:?} among {starts:?}"
-        );
+        let found = starts.iter().any(|s| {
+            let (dt, dr) = error(s, &wanted);
+            dt < 1e-9 && dr < 1e-9
+        });
+        assert!(found, "no start at {wanted:?} among {starts:?}");
     }
     let mut sizes = step_sizes::StepSizes::default();
     for k in 0..40 {
