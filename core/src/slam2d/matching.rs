@@ -61,9 +61,14 @@ pub fn sub_sampled_thresholds(
 
 /// Start poses for matching against `map`: the odometry prediction alone when odometry is given
 /// (`odometry_step`, `previous_from_current`), else the constant-velocity prediction
-/// (`last_step`), the last pose, a sub-sampled log's threshold ahead and turned either way
-/// (when `sub_sampled` has them), and the best distinct poses of the exact search of the
-/// whole window around the last pose on a coarse level ([`search_start`]).
+/// (`last_step`), the last pose, a sub-sampled log's steps (when `sub_sampled` has its
+/// thresholds: the distance ahead, the angle either way, and both at once), and the best
+/// distinct poses of the exact search of the whole window around the last pose on a coarse
+/// level ([`search_start`]). Both at once is the step of a robot that turns while it drives:
+/// csail weaves 30-40 degrees either way between scans a metre apart, which neither the
+/// constant-velocity prediction (the last turn was the other way) nor the search (the scan
+/// looks where the map is thin) starts near. On intel and csail, each from ten first scans, the
+/// front end broke 67 and 53 times without those two starts, 46 and 52 with them.
 pub fn starts(
     map: &MultiResolutionMap,
     params: &SlamParams,
@@ -78,15 +83,10 @@ pub fn starts(
     }
     let mut starts = vec![previous * last_step, *previous];
     if let Some(thresholds) = sub_sampled {
-        starts.extend(
-            [
-                Pose2::new(Vector2::new(thresholds.distance_m(), 0.0), 0.0),
-                Pose2::new(Vector2::zeros(), thresholds.angle_rad()),
-                Pose2::new(Vector2::zeros(), -thresholds.angle_rad()),
-            ]
-            .iter()
-            .map(|step| previous * step),
-        );
+        let (d, a) = (thresholds.distance_m(), thresholds.angle_rad());
+        starts.extend([(d, 0.0), (0.0, a), (0.0, -a), (d, a), (d, -a)].iter().map(
+            |&(ahead_m, turn_rad)| previous * Pose2::new(Vector2::new(ahead_m, 0.0), turn_rad),
+        ));
     }
     starts.extend(search_start(map, params, previous, points));
     starts

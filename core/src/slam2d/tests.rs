@@ -289,8 +289,8 @@ fn in_a_corridor_alike_every_metre_the_step_size_of_a_sub_sampled_log_decides_th
 }
 
 /// The starts of a sub-sampled log are its distance threshold ahead of the robot (in the
-/// robot's frame, not the world's) and its angle threshold either way; with odometry, or with
-/// the weight at 0, there are no thresholds at all.
+/// robot's frame, not the world's), its angle threshold either way, and both at once; with
+/// odometry, or with the weight at 0, there are no thresholds at all.
 #[test]
 fn a_sub_sampled_logs_starts_are_its_thresholds_ahead_and_turned_either_way() {
     let params = SlamParams::default();
@@ -310,6 +310,8 @@ fn a_sub_sampled_logs_starts_are_its_thresholds_ahead_and_turned_either_way() {
         pose(1.0, 0.0, 0.0),
         pose(0.0, 0.0, 0.5),
         pose(0.0, 0.0, -0.5),
+        pose(1.0, 0.0, 0.5),
+        pose(1.0, 0.0, -0.5),
     ] {
         let wanted = previous * step;
         let found = starts.iter().any(|s| {
