@@ -4,7 +4,8 @@
 //! Owns [`uav_path`], its [`UavPathParams`] and [`UavPathError`]. Unknown cells count as
 //! obstacles (the drone does not fly where the map has not looked). Steps:
 //! 1. Brushfire and GVD of the map ([`super::Gvd`]), GVD cells under the safety radius dropped.
-//! 2. A* from start to goal over cells with at least the safety radius of clearance; a step on
+//! 2. A* from start to goal over cells with at least the safety radius of clearance (a
+//!    diagonal step only where both cells beside it have it: it passes their corner); a step on
 //!    the GVD costs its length, a step off it `off_roadmap_factor` times more, and every step
 //!    more near obstacles (`1 + w (1/c - 1/comfort)` under `comfort_m`). So the path leaves the
 //!    start by the shortest way to the roadmap, follows the roadmap, and leaves it for the goal:
@@ -183,7 +184,8 @@ pub fn uav_path(
     })
 }
 
-/// A* over cells with at least the safety radius of clearance (costs in the module doc).
+/// A* over cells with at least the safety radius of clearance (costs in the module doc),
+/// stepping diagonally only between cells whose two common neighbours keep it too.
 fn search(
     bf: &Brushfire,
     gvd: &Gvd,
@@ -225,9 +227,22 @@ fn search(
             return Some(path);
         }
         let wc = weight(cell);
+        let (col, row) = frame.col_row(cell);
         for (next, len) in frame.neighbours(cell) {
             let wn = weight(next);
             if !wn.is_finite() {
+                continue;
+            }
+            // A diagonal step passes the corner of the two cells beside it: both must keep the
+            // radius too, or the path cuts the corner of one under it.
+            let (next_col, next_row) = frame.col_row(next);
+            let beside = [frame.index(next_col, row), frame.index(col, next_row)];
+            if next_col != col
+                && next_row != row
+                && beside
+                    .iter()
+                    .any(|&b| bf.clearance_m(b) < params.safety_radius_m)
+            {
                 continue;
             }
             let cand = g[cell] + len * 0.5 * (wc + wn);
@@ -457,5 +472,69 @@ mod tests {
         )
         .expect_err("unknown");
         assert!(matches!(err, UavPathError::TooClose { what: "goal", .. }));
+    }
+
+    /// Random rooms of clutter, random start and goal: every path found keeps the safety
+    /// radius at every sample, before smoothing and after, also where it steps diagonally past
+    /// a cell under the radius (the sample at the corner between two cells lies in a third).
+    #[test]
+    fn no_path_over_random_clutter_comes_nearer_than_the_safety_radius() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let params = UavPathParams {
+            safety_radius_m: 0.3,
+            ..UavPathParams::default()
+        };
+        let mut paths = 0;
+        for _ in 0..40 {
+            let (cols, rows) = (48, 40);
+            let mut cells = vec![vec!['.'; cols]; rows];
+            for _ in 0..rng.random_range(6..16) {
+                let (c, r) = (rng.random_range(0..cols), rng.random_range(0..rows));
+                let (w, h) = (rng.random_range(1..5), rng.random_range(1..5));
+                for row in cells.iter_mut().skip(r).take(h) {
+                    for cell in row.iter_mut().skip(c).take(w) {
+                        *cell = '#';
+                    }
+                }
+            }
+            for (r, row) in cells.iter_mut().enumerate() {
+                for (c, cell) in row.iter_mut().enumerate() {
+                    if r == 0 || c == 0 || r == rows - 1 || c == cols - 1 {
+                        *cell = '#';
+                    }
+                }
+            }
+            let lines: Vec<String> = cells.iter().map(|r| r.iter().collect()).collect();
+            let refs: Vec<&str> = lines.iter().map(String::as_str).collect();
+            let grid = grid_of(&refs, 0.1);
+            let bf = Brushfire::of_grid(&grid, Obstacles::OccupiedOrUnknown);
+            let frame = *bf.frame();
+            let safe: Vec<usize> = (0..frame.len())
+                .filter(|&i| bf.clearance_m(i) >= params.safety_radius_m)
+                .collect();
+            if safe.len() < 2 {
+                continue;
+            }
+            for _ in 0..10 {
+                let pick = |rng: &mut rand_pcg::Pcg64| {
+                    let centre = frame.center_in_map(safe[rng.random_range(0..safe.len())]);
+                    let off = rng.random_range(-0.049..0.049);
+                    centre + nalgebra::Vector2::new(off, -off)
+                };
+                let (start, goal) = (pick(&mut rng), pick(&mut rng));
+                let Ok(path) = uav_path(&grid, start, goal, &params) else {
+                    continue;
+                };
+                paths += 1;
+                for clearance in [path.unsmoothed_min_clearance_m, path.min_clearance_m] {
+                    assert!(
+                        clearance >= params.safety_radius_m - 1e-9,
+                        "{start} to {goal}: {clearance} m"
+                    );
+                }
+            }
+        }
+        assert!(paths > 100, "only {paths} paths");
     }
 }
