@@ -16,8 +16,8 @@
 //!    `comfort_m`): the path straightens in open rooms and never gets nearer a wall than the
 //!    roadmap took it.
 //!
-//! Clearance is measured as the brushfire's: between cell centres, sampled every quarter cell
-//! along the path.
+//! Clearance is measured as the brushfire's (between cell centres), the least of every cell the
+//! path crosses.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -161,14 +161,13 @@ pub fn uav_path(
         safety_radius_m: safety,
     })?;
     let on_roadmap = cells.iter().filter(|&&c| gvd.contains(c)).count();
-    let mut points: Vec<Point2<f64>> = cells.iter().map(|&c| frame.center_in_map(c)).collect();
-    points[0] = start_in_map;
-    if let Some(last) = points.last_mut() {
-        *last = goal_in_map;
-    }
-    if points.len() == 1 {
-        points.push(goal_in_map);
-    }
+    // The cells' centres, with the start and the goal themselves at the ends (both, also when
+    // they share a cell).
+    let inner = cells.len().saturating_sub(1).max(1);
+    let points: Vec<Point2<f64>> = std::iter::once(start_in_map)
+        .chain(cells[1..inner].iter().map(|&c| frame.center_in_map(c)))
+        .chain(std::iter::once(goal_in_map))
+        .collect();
     let unsmoothed_length_m = polyline_m(&points);
     let unsmoothed_min_clearance_m = path_clearance_m(&bf, &points);
     let waypoints_in_map = shortcut(&bf, &points, params);
@@ -266,13 +265,59 @@ pub(crate) fn polyline_m(points: &[Point2<f64>]) -> f64 {
     points.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
 }
 
-/// The least clearance on the segment, sampled every quarter cell (ends included).
+/// The least clearance of every cell the segment crosses (Amanatides and Woo's traversal; a
+/// segment through a corner counts both cells beside it). A cell outside the grid has none.
 fn segment_clearance_m(bf: &Brushfire, a: Point2<f64>, b: Point2<f64>) -> f64 {
-    let step = bf.frame().cell_m * 0.25;
-    let n = ((b - a).norm() / step).ceil().max(1.0) as usize;
-    (0..=n)
-        .map(|k| bf.clearance_at_m(a + (b - a) * (k as f64 / n as f64)))
-        .fold(f64::INFINITY, f64::min)
+    let frame = bf.frame();
+    let clearance = |col: i64, row: i64| {
+        let inside = (0..frame.cols as i64).contains(&col) && (0..frame.rows as i64).contains(&row);
+        if inside {
+            bf.clearance_m(frame.index(col as usize, row as usize))
+        } else {
+            0.0
+        }
+    };
+    let (from, to) = (frame.in_cells(a), frame.in_cells(b));
+    let (mut col, mut row) = (from.x.floor() as i64, from.y.floor() as i64);
+    let (end_col, end_row) = (to.x.floor() as i64, to.y.floor() as i64);
+    let d = to - from;
+    // Per axis: the cell step, the segment's parameter at the next cell border, and per cell.
+    let axis = |start: f64, cell: i64, delta: f64| -> (i64, f64, f64) {
+        if delta > 0.0 {
+            (1, ((cell + 1) as f64 - start) / delta, 1.0 / delta)
+        } else if delta < 0.0 {
+            (-1, (cell as f64 - start) / delta, -1.0 / delta)
+        } else {
+            (0, f64::INFINITY, f64::INFINITY)
+        }
+    };
+    let (step_col, mut next_x, per_x) = axis(from.x, col, d.x);
+    let (step_row, mut next_y, per_y) = axis(from.y, row, d.y);
+    let mut least = clearance(col, row);
+    // At most one step per border crossed (plus a corner's two), so the loop ends.
+    let crossings = (end_col - col).abs() + (end_row - row).abs();
+    for _ in 0..crossings {
+        if (col, row) == (end_col, end_row) {
+            break;
+        }
+        if (next_x - next_y).abs() < 1e-12 {
+            least = least
+                .min(clearance(col + step_col, row))
+                .min(clearance(col, row + step_row));
+            col += step_col;
+            row += step_row;
+            next_x += per_x;
+            next_y += per_y;
+        } else if next_x < next_y {
+            col += step_col;
+            next_x += per_x;
+        } else {
+            row += step_row;
+            next_y += per_y;
+        }
+        least = least.min(clearance(col, row));
+    }
+    least.min(clearance(end_col, end_row))
 }
 
 /// The least clearance along a polyline.
@@ -519,8 +564,11 @@ mod tests {
             for _ in 0..10 {
                 let pick = |rng: &mut rand_pcg::Pcg64| {
                     let centre = frame.center_in_map(safe[rng.random_range(0..safe.len())]);
-                    let off = rng.random_range(-0.049..0.049);
-                    centre + nalgebra::Vector2::new(off, -off)
+                    let off = nalgebra::Vector2::new(
+                        rng.random_range(-0.049..0.049),
+                        rng.random_range(-0.049..0.049),
+                    );
+                    centre + off
                 };
                 let (start, goal) = (pick(&mut rng), pick(&mut rng));
                 let Ok(path) = uav_path(&grid, start, goal, &params) else {
@@ -533,6 +581,20 @@ mod tests {
                         "{start} to {goal}: {clearance} m"
                     );
                 }
+                // Checked apart from the code's own measure: every 1/100 of a cell.
+                for w in path.waypoints_in_map.windows(2) {
+                    let n = ((w[1] - w[0]).norm() / 0.001).ceil() as usize;
+                    for k in 0..=n {
+                        let p = w[0] + (w[1] - w[0]) * (k as f64 / n.max(1) as f64);
+                        let c = bf.clearance_at_m(p);
+                        assert!(
+                            c >= params.safety_radius_m - 1e-9,
+                            "{start} to {goal}: {p} has {c} m"
+                        );
+                    }
+                }
+                assert_eq!(path.waypoints_in_map.first(), Some(&start));
+                assert_eq!(path.waypoints_in_map.last(), Some(&goal));
             }
         }
         assert!(paths > 100, "only {paths} paths");
