@@ -106,6 +106,60 @@ impl GridFrame {
             .then(|| self.index(c as usize, r as usize))
     }
 
+    /// Every cell the segment from `a` to `b` crosses, in order (Amanatides and Woo's
+    /// traversal); through a corner, both cells beside it too. `None` for a cell outside the
+    /// grid.
+    pub fn cells_crossed(&self, a: Point2<f64>, b: Point2<f64>) -> Vec<Option<usize>> {
+        let cell = |col: i64, row: i64| {
+            let inside =
+                (0..self.cols as i64).contains(&col) && (0..self.rows as i64).contains(&row);
+            inside.then(|| self.index(col as usize, row as usize))
+        };
+        let (from, to) = (self.in_cells(a), self.in_cells(b));
+        let (mut col, mut row) = (from.x.floor() as i64, from.y.floor() as i64);
+        let (end_col, end_row) = (to.x.floor() as i64, to.y.floor() as i64);
+        let d = to - from;
+        // Per axis: the cell step, the segment's parameter at the next border, and per cell.
+        let axis = |start: f64, cell: i64, delta: f64| -> (i64, f64, f64) {
+            if delta > 0.0 {
+                (1, ((cell + 1) as f64 - start) / delta, 1.0 / delta)
+            } else if delta < 0.0 {
+                (-1, (cell as f64 - start) / delta, -1.0 / delta)
+            } else {
+                (0, f64::INFINITY, f64::INFINITY)
+            }
+        };
+        let (step_col, mut next_x, per_x) = axis(from.x, col, d.x);
+        let (step_row, mut next_y, per_y) = axis(from.y, row, d.y);
+        let mut crossed = vec![cell(col, row)];
+        // One step per border crossed (a corner is two at once), so the loop ends.
+        let borders = (end_col - col).abs() + (end_row - row).abs();
+        for _ in 0..borders {
+            if (col, row) == (end_col, end_row) {
+                break;
+            }
+            if (next_x - next_y).abs() < 1e-12 {
+                crossed.push(cell(col + step_col, row));
+                crossed.push(cell(col, row + step_row));
+                col += step_col;
+                row += step_row;
+                next_x += per_x;
+                next_y += per_y;
+            } else if next_x < next_y {
+                col += step_col;
+                next_x += per_x;
+            } else {
+                row += step_row;
+                next_y += per_y;
+            }
+            crossed.push(cell(col, row));
+        }
+        if (col, row) != (end_col, end_row) {
+            crossed.push(cell(end_col, end_row));
+        }
+        crossed
+    }
+
     /// The 8 neighbours of a cell inside the grid, with their step length in cells.
     pub fn neighbours(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
         let (c, r) = self.col_row(i);
@@ -233,6 +287,33 @@ mod tests {
             cell_m: 0.1,
             map_from_grid: Isometry2::identity(),
         }
+    }
+
+    #[test]
+    fn a_segment_crosses_every_cell_under_it_and_both_beside_a_corner() {
+        let f = frame(5, 4);
+        let cells = |a: (f64, f64), b: (f64, f64)| -> Vec<Option<(usize, usize)>> {
+            f.cells_crossed(Point2::new(a.0, a.1), Point2::new(b.0, b.1))
+                .into_iter()
+                .map(|c| c.map(|i| f.col_row(i)))
+                .collect()
+        };
+        // Along row 1, from column 0 to 3.
+        let along: Vec<_> = (0..4).map(|c| Some((c, 1))).collect();
+        assert_eq!(cells((0.05, 0.15), (0.35, 0.15)), along);
+        // Through the corner at (0.2, 0.2), down and to the right: both cells beside it.
+        assert_eq!(
+            cells((0.15, 0.25), (0.25, 0.15)),
+            vec![Some((1, 2)), Some((2, 2)), Some((1, 1)), Some((2, 1))]
+        );
+        // A shallow diagonal crosses a cell the quarter-cell samples skip: (1, 0).
+        let shallow = cells((0.05, 0.01), (0.45, 0.19));
+        assert!(shallow.contains(&Some((1, 0))), "{shallow:?}");
+        assert_eq!(shallow.last(), Some(&Some((4, 1))));
+        // Off the grid: None.
+        assert_eq!(cells((0.45, 0.05), (0.55, 0.05)), vec![Some((4, 0)), None]);
+        // Within one cell: that cell.
+        assert_eq!(cells((0.11, 0.11), (0.19, 0.12)), vec![Some((1, 1))]);
     }
 
     #[test]

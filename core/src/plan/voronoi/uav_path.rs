@@ -235,14 +235,11 @@ fn search(
             // A diagonal step passes the corner of the two cells beside it: both must keep the
             // radius too, or the path cuts the corner of one under it.
             let (next_col, next_row) = frame.col_row(next);
-            let beside = [frame.index(next_col, row), frame.index(col, next_row)];
-            if next_col != col
-                && next_row != row
-                && beside
-                    .iter()
-                    .any(|&b| bf.clearance_m(b) < params.safety_radius_m)
-            {
-                continue;
+            if next_col != col && next_row != row {
+                let beside = [frame.index(next_col, row), frame.index(col, next_row)];
+                if beside.iter().any(|&b| !weight(b).is_finite()) {
+                    continue;
+                }
             }
             let cand = g[cell] + len * 0.5 * (wc + wn);
             if cand < g[next] {
@@ -265,59 +262,14 @@ pub(crate) fn polyline_m(points: &[Point2<f64>]) -> f64 {
     points.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
 }
 
-/// The least clearance of every cell the segment crosses (Amanatides and Woo's traversal; a
-/// segment through a corner counts both cells beside it). A cell outside the grid has none.
+/// The least clearance of every cell the segment crosses ([`GridFrame::cells_crossed`]); a
+/// cell outside the grid has none.
 fn segment_clearance_m(bf: &Brushfire, a: Point2<f64>, b: Point2<f64>) -> f64 {
-    let frame = bf.frame();
-    let clearance = |col: i64, row: i64| {
-        let inside = (0..frame.cols as i64).contains(&col) && (0..frame.rows as i64).contains(&row);
-        if inside {
-            bf.clearance_m(frame.index(col as usize, row as usize))
-        } else {
-            0.0
-        }
-    };
-    let (from, to) = (frame.in_cells(a), frame.in_cells(b));
-    let (mut col, mut row) = (from.x.floor() as i64, from.y.floor() as i64);
-    let (end_col, end_row) = (to.x.floor() as i64, to.y.floor() as i64);
-    let d = to - from;
-    // Per axis: the cell step, the segment's parameter at the next cell border, and per cell.
-    let axis = |start: f64, cell: i64, delta: f64| -> (i64, f64, f64) {
-        if delta > 0.0 {
-            (1, ((cell + 1) as f64 - start) / delta, 1.0 / delta)
-        } else if delta < 0.0 {
-            (-1, (cell as f64 - start) / delta, -1.0 / delta)
-        } else {
-            (0, f64::INFINITY, f64::INFINITY)
-        }
-    };
-    let (step_col, mut next_x, per_x) = axis(from.x, col, d.x);
-    let (step_row, mut next_y, per_y) = axis(from.y, row, d.y);
-    let mut least = clearance(col, row);
-    // At most one step per border crossed (plus a corner's two), so the loop ends.
-    let crossings = (end_col - col).abs() + (end_row - row).abs();
-    for _ in 0..crossings {
-        if (col, row) == (end_col, end_row) {
-            break;
-        }
-        if (next_x - next_y).abs() < 1e-12 {
-            least = least
-                .min(clearance(col + step_col, row))
-                .min(clearance(col, row + step_row));
-            col += step_col;
-            row += step_row;
-            next_x += per_x;
-            next_y += per_y;
-        } else if next_x < next_y {
-            col += step_col;
-            next_x += per_x;
-        } else {
-            row += step_row;
-            next_y += per_y;
-        }
-        least = least.min(clearance(col, row));
-    }
-    least.min(clearance(end_col, end_row))
+    bf.frame()
+        .cells_crossed(a, b)
+        .into_iter()
+        .map(|cell| cell.map_or(0.0, |i| bf.clearance_m(i)))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// The least clearance along a polyline.
