@@ -18,10 +18,7 @@ pub fn value_and_gradient(grid: &LogOddsGrid, point_in_world: Point2<f64>) -> (f
     let (c, r) = (floor_to_i64(g.x), floor_to_i64(g.y));
     let fx = g.x - c as f64;
     let fy = g.y - r as f64;
-    let i0 = f64::from(grid.prob(c, r));
-    let i1 = f64::from(grid.prob(c + 1, r));
-    let i2 = f64::from(grid.prob(c, r + 1));
-    let i3 = f64::from(grid.prob(c + 1, r + 1));
+    let [i0, i1, i2, i3] = grid.prob_quad(c, r).map(f64::from);
     let value = (1.0 - fy) * ((1.0 - fx) * i0 + fx * i1) + fy * ((1.0 - fx) * i2 + fx * i3);
     let d_dx = (1.0 - fy) * (i1 - i0) + fy * (i3 - i2);
     let d_dy = (1.0 - fx) * (i2 - i0) + fx * (i3 - i1);

@@ -146,6 +146,29 @@ impl LogOddsGrid {
             .map_or(0.5, |i| decode_prob(self.cells[i][PROB]))
     }
 
+    /// `M` of the four cells (col, row), (col + 1, row), (col, row + 1), (col + 1, row + 1), as
+    /// [`Self::prob`] gives each: what bilinear interpolation reads, with one bounds test where
+    /// all four lie inside the grid (Gauss-Newton's inner loop).
+    #[inline]
+    pub fn prob_quad(&self, col: i64, row: i64) -> [f32; 4] {
+        let inside = col >= 0
+            && row >= 0
+            && ((col + 1) as usize) < self.width
+            && ((row + 1) as usize) < self.height;
+        if !inside {
+            return [
+                self.prob(col, row),
+                self.prob(col + 1, row),
+                self.prob(col, row + 1),
+                self.prob(col + 1, row + 1),
+            ];
+        }
+        let i = row as usize * self.width + col as usize;
+        let j = i + self.width;
+        let (below, above) = (&self.cells[i..i + 2], &self.cells[j..j + 2]);
+        [below[0], below[1], above[0], above[1]].map(|cell| decode_prob(cell[PROB]))
+    }
+
     /// Row `row`'s `M` with unobserved cells as 0 (not 0.5): what a correlative matcher scores,
     /// so that a pose cannot win by putting a scan where the map saw nothing.
     pub fn observed_prob_row(&self, row: usize) -> impl Iterator<Item = f32> + '_ {
@@ -383,6 +406,24 @@ mod tests {
         }
         assert_eq!(floor_to_i64(f64::NAN), 0);
         assert_eq!(floor_to_i64(f64::NEG_INFINITY), i64::MIN);
+    }
+
+    /// Inside, on every edge and corner, and off the grid, the four cells read at once are
+    /// what four reads of [`LogOddsGrid::prob`] give.
+    #[test]
+    fn four_cells_read_at_once_are_four_reads() {
+        let mut grid = LogOddsGrid::covering(0.1, Point2::new(0.0, 0.0), Point2::new(0.59, 0.39));
+        let (w, h) = (grid.width() as i64, grid.height() as i64);
+        for (k, (c, r)) in (0..w).flat_map(|c| (0..h).map(move |r| (c, r))).enumerate() {
+            grid.add_once(c, r, (k as f32 * 0.37).sin() * 4.0, 1);
+        }
+        for c in -2..=w + 1 {
+            for r in -2..=h + 1 {
+                let four =
+                    [(c, r), (c + 1, r), (c, r + 1), (c + 1, r + 1)].map(|(c, r)| grid.prob(c, r));
+                assert_eq!(grid.prob_quad(c, r), four, "({c}, {r})");
+            }
+        }
     }
 
     #[test]
