@@ -7,15 +7,16 @@
 //! (unexplored area within `radius_m` that is not behind an occupied cell: a flood fill through
 //! non-occupied cells, so the unseen inside of a wall or the outside of the building does not
 //! count, where rrt_exploration's square window would count it), [`outline_gaps`] (unknown
-//! cells in an obstacle's outline beside known free space), and [`open_frontiers`], the
-//! three together for a finished map. *Unexplored* is unknown, or seen by too few beams to be
+//! cells in an obstacle's outline beside known free space) and the way each faces
+//! ([`outline_gap_facing`]), and [`open_frontiers`], the three together for a finished map.
+//! *Unexplored* is unknown, or seen by too few beams to be
 //! known free and hit by none ([`FREE_PERCENT`] to 50 %): a room seen only from its doorway,
 //! far off, is a few passes per cell, and the robot must go in to know it free. Does not own
 //! the trees ([`super::rrt`]) or the ranking ([`super::Explorer`]).
 
 use std::collections::BTreeMap;
 
-use nalgebra::Point2;
+use nalgebra::{Point2, Vector2};
 
 use crate::plan::brushfire::{FREE_PERCENT, GridFrame, OCCUPIED_PERCENT, is_free};
 use crate::types::OccupancyGrid;
@@ -65,6 +66,27 @@ pub fn outline_gaps(grid: &OccupancyGrid) -> Vec<Point2<f64>> {
         }
     }
     out
+}
+
+/// Which way the outline gap at `p` faces: the unit sum of the steps to its 4-neighbours that
+/// were seen and are not occupied (free, or passed and hit alike, as the cells round a
+/// blurred corner are), towards the room it is seen from; `None` where there is no such
+/// neighbour or they cancel out (or `p` lies on the grid's edge or off it). An obstacle's
+/// face is seen only from in front of it: the beams of a robot standing along the face's line
+/// run past it.
+pub fn outline_gap_facing(grid: &OccupancyGrid, p: Point2<f64>) -> Option<Vector2<f64>> {
+    let frame = GridFrame::of(grid);
+    let i = frame.cell_of(p)?;
+    let (c, r) = frame.col_row(i);
+    if c == 0 || r == 0 || c + 1 >= frame.cols || r + 1 >= frame.rows {
+        return None;
+    }
+    let steps = [(-1.0, 0.0), (1.0, 0.0), (0.0, -1.0), (0.0, 1.0)];
+    let sum = four_neighbours(i, frame.cols)
+        .zip(steps)
+        .filter(|&(j, _)| (0..OCCUPIED_PERCENT).contains(&grid.data[j]))
+        .fold(Vector2::zeros(), |s, (_, (x, y))| s + Vector2::new(x, y));
+    (sum.norm() > 0.5).then(|| sum.normalize())
 }
 
 /// The 4-neighbours of cell `i` of a grid `cols` wide; `i` must not lie on the grid's edge.
@@ -219,6 +241,23 @@ mod tests {
         }
         // Too small a pocket for a frontier of the explorer's least gain.
         assert!(information_gain_m2(&column(&[(12, 10), (12, 11)]), centre(14, 10), 1.0) < 0.05);
+    }
+
+    #[test]
+    fn an_outline_gap_faces_the_free_space_it_is_seen_from() {
+        let centre =
+            |c: usize, r: usize| Point2::new(c as f64 * 0.05 + 0.025, r as f64 * 0.05 + 0.025);
+        let east = column(&[(12, 10), (12, 11)]);
+        let facing = outline_gap_facing(&east, centre(12, 10)).expect("a free neighbour");
+        assert!((facing - Vector2::new(1.0, 0.0)).norm() < 1e-9, "{facing}");
+        // The south-west corner cell opened: free to the west and to the south.
+        let corner = column(&[(8, 8)]);
+        let facing = outline_gap_facing(&corner, centre(8, 8)).expect("free neighbours");
+        let diagonal = Vector2::new(-1.0, -1.0).normalize();
+        assert!((facing - diagonal).norm() < 1e-9, "{facing}");
+        // Inside the column no neighbour is free; off the grid there is no cell.
+        assert_eq!(outline_gap_facing(&east, centre(10, 10)), None);
+        assert_eq!(outline_gap_facing(&east, Point2::new(-1.0, 0.3)), None);
     }
 
     fn half_known() -> OccupancyGrid {

@@ -18,7 +18,8 @@
 //! `goal_search_m`, in line of sight); the assigner's score `gain_weight * gain - travel`, with
 //! the gain times `hysteresis_gain` near the current goal, picks the goal. Gaps in an
 //! obstacle's outline ([`outline_gaps`]: the unseen face of a column) are candidates too, with
-//! at least the least gain. A goal left for another more than `hysteresis_radius_m` away
+//! at least the least gain, looked at from in front ([`outline_gap_facing`]), and visited only
+//! by a gap goal reached near them. A goal left for another more than `hysteresis_radius_m` away
 //! before the robot got there three times is dropped, as a reached one is. When no cluster
 //! has a reachable place to stand, the reachable cell that sees the most unknown space (at
 //! least `min_gain_m2`, not visited) is the goal; only when there is none either is the
@@ -34,7 +35,8 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
 pub use frontier::{
-    Cluster, cluster, grid_frontiers, information_gain_m2, open_frontiers, outline_gaps,
+    Cluster, cluster, grid_frontiers, information_gain_m2, open_frontiers, outline_gap_facing,
+    outline_gaps,
 };
 pub use mapper::{LogOddsMapper, MapperParams};
 pub use nav::{NavGrid, NavParams, Reach};
@@ -143,9 +145,14 @@ pub struct Explorer {
     /// Frontier points the trees reported, one per cell.
     stored: std::collections::BTreeMap<usize, Point2<f64>>,
     visited: Vec<Point2<f64>>,
+    /// Outline gaps reached. Only these keep a gap from being chosen again: a frontier goal
+    /// reached beside a gap was looked at from wherever its stand was, often along the face.
+    visited_gaps: Vec<Point2<f64>>,
     /// Goals left for one farther than `hysteresis_radius_m` before the robot got there.
     abandoned: Vec<Point2<f64>>,
     current: Option<Point2<f64>>,
+    /// Whether the current goal is an outline gap.
+    current_is_gap: bool,
     rounds: usize,
 }
 
@@ -162,8 +169,10 @@ impl Explorer {
             local: None,
             stored: Default::default(),
             visited: Vec::new(),
+            visited_gaps: Vec::new(),
             abandoned: Vec::new(),
             current: None,
+            current_is_gap: false,
             rounds: 0,
         }
     }
@@ -188,26 +197,38 @@ impl Explorer {
 
     /// The robot got to the goal of `frontier_in_map`: it is not chosen again.
     pub fn reached(&mut self, frontier_in_map: Point2<f64>) {
-        self.visited.push(frontier_in_map);
+        if self.current_is_gap {
+            self.visited_gaps.push(frontier_in_map);
+        } else {
+            self.visited.push(frontier_in_map);
+        }
         self.current = None;
     }
 
     /// Reached, or abandoned [`MAX_ABANDONED`] times.
     fn is_visited(&self, p: Point2<f64>) -> bool {
         let near = |v: &Point2<f64>| (v - p).norm() < self.params.visited_radius_m;
-        self.visited.iter().any(near)
+        self.visited.iter().any(near) || self.is_visited_gap(p)
+    }
+
+    /// An outline gap is visited once a gap goal near it was reached (or it was left
+    /// [`MAX_ABANDONED`] times); reached frontiers do not count (see `visited_gaps`).
+    fn is_visited_gap(&self, p: Point2<f64>) -> bool {
+        let near = |v: &Point2<f64>| (v - p).norm() < self.params.visited_radius_m;
+        self.visited_gaps.iter().any(near)
             || self.abandoned.iter().filter(|v| near(v)).count() >= MAX_ABANDONED
     }
 
     /// `goal` becomes the current goal; the one before it counts as abandoned when it lies
     /// farther off than the hysteresis radius.
-    fn choose(&mut self, goal: Point2<f64>) {
+    fn choose(&mut self, goal: Point2<f64>, is_gap: bool) {
         if let Some(c) = self.current
             && (c - goal).norm() > self.params.hysteresis_radius_m
         {
             self.abandoned.push(c);
         }
         self.current = Some(goal);
+        self.current_is_gap = is_gap;
     }
 
     /// One round (module doc).
@@ -264,7 +285,7 @@ impl Explorer {
         }
         // Assign. A gap in an obstacle's outline counts as a frontier of the least gain.
         let gaps = cluster(&outline_gaps(grid), p.tile_m);
-        let mut best: Option<(Goal, usize)> = None;
+        let mut best: Option<(Goal, usize, bool)> = None;
         let mut unreachable = 0;
         let candidates = cluster(&points, p.tile_m)
             .into_iter()
@@ -272,7 +293,12 @@ impl Explorer {
             .chain(gaps.into_iter().map(|c| (c, true)));
         for (c, gap) in candidates {
             let f = c.representative;
-            if self.is_visited(f) {
+            let visited = if gap {
+                self.is_visited_gap(f)
+            } else {
+                self.is_visited(f)
+            };
+            if visited {
                 continue;
             }
             let mut gain = information_gain_m2(grid, f, radius);
@@ -282,7 +308,16 @@ impl Explorer {
             if gain < min_gain {
                 continue;
             }
-            let Some(stand) = stand_cell(&nav, &reach, grid, f, p.goal_search_m) else {
+            let facing = if gap {
+                outline_gap_facing(grid, f)
+            } else {
+                None
+            };
+            // In front of a gap if the robot fits there, else wherever it sees the gap from.
+            let stand = stand_cell(&nav, &reach, grid, f, facing, p.goal_search_m).or_else(|| {
+                facing.and_then(|_| stand_cell(&nav, &reach, grid, f, None, p.goal_search_m))
+            });
+            let Some(stand) = stand else {
                 unreachable += 1;
                 continue;
             };
@@ -294,7 +329,7 @@ impl Explorer {
             }
             let travel = reach.length_m(stand);
             let score = p.gain_weight * gain - travel;
-            if best.as_ref().is_none_or(|(b, _)| score > b.score) {
+            if best.as_ref().is_none_or(|(b, _, _)| score > b.score) {
                 let goal = Goal {
                     frontier_in_map: f,
                     stand_in_map: frame.center_in_map(stand),
@@ -303,21 +338,21 @@ impl Explorer {
                     travel_m: travel,
                     score,
                 };
-                best = Some((goal, stand));
+                best = Some((goal, stand, gap));
             }
         }
         match best {
-            Some((mut goal, stand)) => {
+            Some((mut goal, stand, gap)) => {
                 // The path is traced once, for the winner.
                 goal.waypoints_in_map = reach
                     .path_to(stand, p.waypoint_spacing_m)
                     .unwrap_or_default();
-                self.choose(goal.frontier_in_map);
+                self.choose(goal.frontier_in_map, gap);
                 Decision::Goal(goal)
             }
             None => match self.edge_goal(&nav, &reach, grid) {
                 Some(goal) => {
-                    self.choose(goal.frontier_in_map);
+                    self.choose(goal.frontier_in_map, false);
                     Decision::Goal(goal)
                 }
                 None => Decision::Done { unreachable },
@@ -369,12 +404,21 @@ impl Explorer {
     }
 }
 
-/// The reachable cell nearest to `f` within `radius_m` that sees it (no occupied cell between).
+/// An outline gap is looked at from at most this far off the way it faces. 45 deg: the A1's
+/// beams, 1 deg apart, then land on the face about 2.5 cm apart from 1 m, every cell of it;
+/// from along the face's line they run past it (site 66: a box's side seen only from its
+/// corners stayed unmapped).
+const GAP_VIEW_MAX_RAD: f64 = std::f64::consts::FRAC_PI_4;
+
+/// The reachable cell nearest to `f` within `radius_m` that sees it (no occupied cell
+/// between), and, for an outline gap that faces `facing`, lies within [`GAP_VIEW_MAX_RAD`]
+/// of that way from it.
 fn stand_cell(
     nav: &NavGrid,
     reach: &Reach,
     grid: &OccupancyGrid,
     f: Point2<f64>,
+    facing: Option<nalgebra::Vector2<f64>>,
     radius_m: f64,
 ) -> Option<usize> {
     let frame = *nav.frame();
@@ -391,8 +435,10 @@ fn stand_cell(
             if !reach.is_reachable(i) {
                 continue;
             }
-            let d = (frame.center_in_map(i) - f).norm();
-            if d <= radius_m {
+            let offset = frame.center_in_map(i) - f;
+            let d = offset.norm();
+            let in_front = facing.is_none_or(|n| offset.dot(&n) >= d * GAP_VIEW_MAX_RAD.cos());
+            if d <= radius_m && in_front {
                 cands.push((d, i));
             }
         }
@@ -440,117 +486,4 @@ fn known_bounds(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::types::Pose3;
-
-    #[test]
-    fn a_goal_left_three_times_before_it_was_reached_is_not_chosen_again() {
-        let mut explorer = Explorer::new(ExploreParams::default(), 1);
-        let (a, b) = (Point2::new(0.0, 0.0), Point2::new(10.0, 0.0));
-        for _ in 0..MAX_ABANDONED - 1 {
-            explorer.choose(a);
-            explorer.choose(Point2::new(0.2, 0.1)); // within the hysteresis radius: kept on
-            explorer.choose(b);
-        }
-        assert!(!explorer.is_visited(a));
-        explorer.choose(a);
-        explorer.choose(b);
-        assert!(explorer.is_visited(Point2::new(0.1, 0.0)));
-        assert!(!explorer.is_visited(b), "b was never left");
-    }
-
-    /// A 6 m x 4 m room (0.05 m cells) whose east half is unknown, with the robot in the west.
-    fn half_seen_room() -> OccupancyGrid {
-        let (w, h) = (140u32, 100u32);
-        let mut grid =
-            OccupancyGrid::unknown("map", 0.05, w, h, Pose3::translation(-1.0, -1.0, 0.0));
-        for r in 0..h as usize {
-            for c in 0..w as usize {
-                let (x, y) = (c as f64 * 0.05 - 1.0, r as f64 * 0.05 - 1.0);
-                let wall = !((0.0..6.0).contains(&x) && (0.0..4.0).contains(&y))
-                    && (-0.05..6.05).contains(&x)
-                    && (-0.05..4.05).contains(&y);
-                grid.data[r * w as usize + c] = if wall && x < 3.0 {
-                    100
-                } else if (0.0..3.0).contains(&x) && (0.0..4.0).contains(&y) {
-                    0
-                } else {
-                    -1
-                };
-            }
-        }
-        grid
-    }
-
-    #[test]
-    fn the_explorer_sends_the_robot_to_the_unknown_half_and_is_done_once_it_is_known() {
-        let grid = half_seen_room();
-        let mut explorer = Explorer::new(ExploreParams::default(), 7);
-        let robot = Pose2::translation(1.0, 2.0);
-        let Decision::Goal(goal) = explorer.plan(&grid, &robot) else {
-            panic!("a goal expected");
-        };
-        assert!(goal.frontier_in_map.x > 2.8, "{:?}", goal.frontier_in_map);
-        assert!(goal.gain_m2 >= 0.2);
-        let last = goal.waypoints_in_map.last().expect("a path");
-        assert!((last - goal.stand_in_map).norm() < 1e-9);
-        assert!(goal.stand_in_map.x < 3.0 && goal.travel_m > 0.5);
-        // The same seed gives the same goal.
-        let mut again = Explorer::new(ExploreParams::default(), 7);
-        assert_eq!(again.plan(&grid, &robot), Decision::Goal(goal));
-
-        // The whole room known: nothing left.
-        let mut known = half_seen_room();
-        let frame = GridFrame::of(&known);
-        for i in 0..known.data.len() {
-            let p = frame.center_in_map(i);
-            if (0.0..6.0).contains(&p.x) && (0.0..4.0).contains(&p.y) {
-                known.data[i] = 0;
-            } else if (-0.05..6.05).contains(&p.x) && (-0.05..4.05).contains(&p.y) {
-                known.data[i] = 100;
-            }
-        }
-        let mut explorer = Explorer::new(ExploreParams::default(), 7);
-        assert_eq!(
-            explorer.plan(&known, &robot),
-            Decision::Done { unreachable: 0 }
-        );
-    }
-
-    /// With no frontier to go to, the explorer goes to the reachable cell that sees the most
-    /// unknown space, and there is none once the room is known.
-    #[test]
-    fn the_edge_goal_is_a_reachable_cell_that_sees_unknown_space() {
-        let grid = half_seen_room();
-        let explorer = Explorer::new(ExploreParams::default(), 7);
-        let nav = NavGrid::new(&grid, 0.0, &explorer.params.nav);
-        let start = nav
-            .nearest_passable(Point2::new(1.0, 2.0), 0.5)
-            .expect("a start");
-        let reach = nav.reach(start);
-        let goal = explorer
-            .edge_goal(&nav, &reach, &grid)
-            .expect("an edge goal");
-        assert!(goal.gain_m2 >= explorer.params.min_gain_m2);
-        assert!(
-            goal.stand_in_map.x > 2.0,
-            "towards the unknown half: {:?}",
-            goal.stand_in_map
-        );
-        let frame = *nav.frame();
-        let cell = frame.cell_of(goal.stand_in_map).expect("inside");
-        assert!(reach.is_reachable(cell));
-        assert!(goal.waypoints_in_map.len() >= 2);
-
-        let mut known = half_seen_room();
-        for v in known.data.iter_mut() {
-            if *v == -1 {
-                *v = 100;
-            }
-        }
-        let nav = NavGrid::new(&known, 0.0, &explorer.params.nav);
-        let reach = nav.reach(start);
-        assert!(explorer.edge_goal(&nav, &reach, &known).is_none());
-    }
-}
+mod tests;
