@@ -255,7 +255,8 @@ mod tests {
         let facing = outline_gap_facing(&corner, centre(8, 8)).expect("free neighbours");
         let diagonal = Vector2::new(-1.0, -1.0).normalize();
         assert!((facing - diagonal).norm() < 1e-9, "{facing}");
-        // Inside the column no neighbour is free; off the grid there is no cell.
+        // Inside the column every neighbour is unknown or occupied; off the grid there is no
+        // cell.
         assert_eq!(outline_gap_facing(&east, centre(10, 10)), None);
         assert_eq!(outline_gap_facing(&east, Point2::new(-1.0, 0.3)), None);
     }

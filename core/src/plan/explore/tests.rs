@@ -125,6 +125,19 @@ fn an_unseen_face_is_looked_at_from_in_front_until_a_gap_goal_there_is_reached()
     );
 }
 
+/// The explorer's configuration space of `grid` and the travel from the cell nearest `robot`
+/// (and that cell).
+fn nav_from(
+    grid: &OccupancyGrid,
+    explorer: &Explorer,
+    robot: Point2<f64>,
+) -> (NavGrid, Reach, usize) {
+    let nav = NavGrid::new(grid, 0.0, &explorer.params.nav);
+    let start = nav.nearest_passable(robot, 0.5).expect("a start");
+    let reach = nav.reach(start);
+    (nav, reach, start)
+}
+
 /// With a wall 0.15 m in front of the unseen face, no place in front of it is left to look
 /// from: the nearest cells that see the gap lie along the face's line, which do not count
 /// as in front (the explorer then falls back to them).
@@ -138,12 +151,8 @@ fn an_unseen_face_is_not_looked_at_from_along_its_line() {
             grid.data[i] = 100;
         }
     }
-    let explorer = Explorer::new(ExploreParams::default(), 3);
-    let nav = NavGrid::new(&grid, 0.0, &explorer.params.nav);
-    let start = nav
-        .nearest_passable(Point2::new(0.6, 0.6), 0.5)
-        .expect("a start");
-    let reach = nav.reach(start);
+    let mut explorer = Explorer::new(ExploreParams::default(), 3);
+    let (nav, reach, _) = nav_from(&grid, &explorer, Point2::new(0.6, 0.6));
     let anywhere = stand_cell(&nav, &reach, &grid, face, None, 1.5).expect("a cell");
     let offset = frame.center_in_map(anywhere) - face;
     assert!(
@@ -153,7 +162,6 @@ fn an_unseen_face_is_not_looked_at_from_along_its_line() {
     let facing = outline_gap_facing(&grid, face);
     assert_eq!(facing, Some(nalgebra::Vector2::new(1.0, 0.0)));
     assert_eq!(stand_cell(&nav, &reach, &grid, face, facing, 1.5), None);
-    let mut explorer = explorer;
     let Decision::Goal(goal) = explorer.plan(&grid, &Pose2::translation(0.6, 0.6)) else {
         panic!("the gap is still a goal, looked at from where the robot fits");
     };
@@ -167,11 +175,7 @@ fn an_unseen_face_is_not_looked_at_from_along_its_line() {
 fn the_edge_goal_is_a_reachable_cell_that_sees_unknown_space() {
     let grid = half_seen_room();
     let explorer = Explorer::new(ExploreParams::default(), 7);
-    let nav = NavGrid::new(&grid, 0.0, &explorer.params.nav);
-    let start = nav
-        .nearest_passable(Point2::new(1.0, 2.0), 0.5)
-        .expect("a start");
-    let reach = nav.reach(start);
+    let (nav, reach, start) = nav_from(&grid, &explorer, Point2::new(1.0, 2.0));
     let goal = explorer
         .edge_goal(&nav, &reach, &grid)
         .expect("an edge goal");
