@@ -79,13 +79,12 @@ fn check_carmen_log_with(name: &str, scans: u64, extra: &[&str]) {
 }
 
 #[test]
-#[ignore = "bar not met yet: the front end still breaks ten times, at the start (before the log's step size is learned) and along corridors, which the loops do not undo (ATE 0.31 m, RPE 0.90 %); run with --ignored"]
 fn intel_lab_stays_within_the_bar_against_the_corrected_poses() {
     check_carmen_log("intel-corrected.log.gz", 910);
 }
 
 #[test]
-#[ignore = "bar not met yet: seven breaks of the front end, most at turns of 15-90 deg between scans, leave ATE 0.34 m and RPE 2.15 %; run with --ignored"]
+#[ignore = "bar not met yet: after a turn at scan 53 (1.3 m and 65 deg in the reference) the front end puts nine scans up to 2.4 m off, and no loop sees them (ATE 0.34 m, 0.14 m without those nine; RPE 2.15 %); run with --ignored"]
 fn csail_stays_within_the_bar_against_the_corrected_poses() {
     check_carmen_log("csail-corrected.log.gz", 406);
 }

@@ -11,9 +11,10 @@
 //! scan is searched in it by branch and bound ([`super::branch_and_bound`]) over a wide window,
 //! and a match above `loop_min_score` that no other pose of the window nearly equals and that
 //! Gauss-Newton keeps within two cells becomes a loop constraint; the graph is optimised
-//! ([`super::pose_graph`]) when loops came in, at most every 30 scans, and once more at the
-//! end ([`GraphSlam::optimize`]). Drawing the old scans
-//! at their optimised poses lets a corrected part of the map close the next loop. The map it
+//! ([`super::pose_graph`], a Cauchy kernel on every constraint, so that a match the front end
+//! got wrong gives way to the loops) when loops came in, at most every 30 scans, and once more
+//! at the end ([`GraphSlam::optimize`]). Drawing the old scans at their optimised poses lets a
+//! corrected part of the map close the next loop. The map it
 //! publishes is rebuilt from the optimised poses. No wall clock, no threads.
 
 use nalgebra::{Matrix3, Point2, Vector2};
@@ -24,7 +25,7 @@ use super::gauss_newton::{hessian, score};
 use super::matching::{match_next, odometry_step, refine};
 use super::multires::MultiResolutionMap;
 use super::params::SlamParams;
-use super::pose_graph::{Constraint, PoseGraph};
+use super::pose_graph::{Constraint, PoseGraph, Robust};
 use super::scan_points::{endpoints_in_robot, in_world};
 use super::step_sizes::StepSizes;
 use crate::types::{LaserScan, OccupancyGrid, Pose2, Time};
@@ -99,7 +100,7 @@ impl GraphSlam {
         Self {
             params,
             robot_from_laser: Pose2::identity(),
-            graph: PoseGraph::new(),
+            graph: PoseGraph::with_robust(Robust::All),
             nodes: Vec::new(),
             submaps: Vec::new(),
             active: Vec::new(),

@@ -4,9 +4,10 @@
 //! between them (`from_from_to`, measured by scan matching, with an information matrix in the
 //! `from` frame) and Gauss-Newton over all poses at once (Grisetti et al. 2010, "A tutorial on
 //! graph-based SLAM", 2D case). Loop constraints get a Cauchy kernel (reweighted each
-//! iteration), so that a false match far off the rest barely pulls. The normal equations are sparse (3 x 3 blocks per
-//! constraint); they are solved by conjugate gradients, matrix-free, so nothing dense of the
-//! graph's size is ever built. The preconditioner is the scan chain's own system, exact: the
+//! iteration), so that a false match far off the rest barely pulls; with [`Robust::All`] the
+//! sequential ones too, so that a broken match gives way to the loops that contradict it. The
+//! normal equations are sparse (3 x 3 blocks per constraint); they are solved by conjugate
+//! gradients, matrix-free, so nothing dense of the graph's size is ever built. The preconditioner is the scan chain's own system, exact: the
 //! constraints between consecutive nodes make a block tridiagonal matrix, solved in O(n)
 //! ([`ChainPreconditioner`]), so conjugate gradients only has to resolve what the loops add (a
 //! block-Jacobi preconditioner needed about as many iterations as there are nodes on a long
@@ -26,18 +27,34 @@ pub struct Constraint {
     pub from_from_to: Pose2,
     /// Information (inverse covariance) of the error `(x, y, yaw)` in the measurement's frame.
     pub information: Matrix3<f64>,
-    /// Whether the constraint closes a loop (robust kernel) or follows the scan sequence.
+    /// Whether the constraint closes a loop (robust kernel) or follows the scan sequence
+    /// (robust only with [`Robust::All`]).
     pub is_loop: bool,
 }
 
-/// The scale of the Cauchy kernel on loop constraints, in standard deviations: a loop 3 sigma
-/// off counts half, one 30 sigma off (a false match) about 1 %, so that it cannot drag the graph.
+/// Which constraints the Cauchy kernel weighs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Robust {
+    /// The loops only: the sequence's constraints are trusted.
+    #[default]
+    Loops,
+    /// Every constraint. For a front end that can break: a scan matched a metre or two off
+    /// (along a corridor, or turned the wrong way after a turn) ties its node to the last one
+    /// by a constraint as tight as a right match, and the loops that later see the place right
+    /// cannot move it while the chain counts in full. intel from its first scan: 0.31 m ATE
+    /// with the loops alone robust, 0.13 m with all.
+    All,
+}
+
+/// The scale of the Cauchy kernel, in standard deviations: a constraint 3 sigma off counts
+/// half, one 30 sigma off (a false match) about 1 %, so that it cannot drag the graph.
 const CAUCHY_SIGMA: f64 = 3.0;
 
 #[derive(Debug, Clone, Default)]
 pub struct PoseGraph {
     nodes: Vec<Pose2>,
     constraints: Vec<Constraint>,
+    robust: Robust,
 }
 
 /// What one optimisation did.
@@ -52,6 +69,19 @@ pub struct Optimized {
 impl PoseGraph {
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// An empty graph whose kernel weighs `robust`.
+    pub fn with_robust(robust: Robust) -> Self {
+        Self {
+            robust,
+            ..Self::default()
+        }
+    }
+
+    /// Whether the kernel weighs `c`.
+    fn is_robust(&self, c: &Constraint) -> bool {
+        c.is_loop || self.robust == Robust::All
     }
 
     /// Adds a node at its initial estimate and returns its index.
@@ -101,11 +131,11 @@ impl PoseGraph {
         (Vector3::new(e_t.x, e_t.y, e_yaw), j_from, j_to)
     }
 
-    /// The weight of a constraint with error `e`: 1, or Cauchy's `1 / (1 + chi^2 / c^2)` for a
-    /// loop.
-    fn weight(c: &Constraint, e: &Vector3<f64>) -> f64 {
+    /// The weight of a constraint with error `e`: 1, or Cauchy's `1 / (1 + chi^2 / c^2)` where
+    /// the kernel weighs it ([`Self::is_robust`]).
+    fn weight(&self, c: &Constraint, e: &Vector3<f64>) -> f64 {
         let chi2 = e.dot(&(c.information * e)).max(0.0);
-        if c.is_loop {
+        if self.is_robust(c) {
             1.0 / (1.0 + chi2 / CAUCHY_SIGMA.powi(2))
         } else {
             1.0
@@ -118,7 +148,7 @@ impl PoseGraph {
             .map(|c| {
                 let (e, _, _) = self.linearize(c);
                 let chi2 = e.dot(&(c.information * e)).max(0.0);
-                if c.is_loop {
+                if self.is_robust(c) {
                     let c2 = CAUCHY_SIGMA.powi(2);
                     c2 * (1.0 + chi2 / c2).ln()
                 } else {
@@ -169,7 +199,7 @@ impl PoseGraph {
         let mut below = vec![Matrix3::zeros(); n];
         for c in &self.constraints {
             let (e, ja, jb) = self.linearize(c);
-            let omega = c.information * Self::weight(c, &e);
+            let omega = c.information * self.weight(c, &e);
             b[c.from] += ja.transpose() * omega * e;
             b[c.to] += jb.transpose() * omega * e;
             diagonal[c.from] += ja.transpose() * omega * ja;
@@ -389,6 +419,46 @@ mod tests {
         let end = graph.nodes()[10];
         assert!((end.translation.vector - Vector2::new(10.0, 0.0)).norm() < 1.0);
         assert!(end.rotation.angle().abs() < 0.1);
+    }
+
+    /// A corridor walked in 1 m steps whose front end slid 2 m at one scan (step 15 measured
+    /// as 3 m, as tight as the rest), and loops that see every node against the one six back
+    /// right: with the loops alone robust much of the slide stays, the loops that contradict it
+    /// weighed down; with every constraint robust the one broken match gives way.
+    fn slid_corridor(robust: Robust) -> Vec<f64> {
+        let mut graph = PoseGraph::with_robust(robust);
+        let step = |k: usize| Pose2::new(Vector2::new(if k == 15 { 3.0 } else { 1.0 }, 0.0), 0.0);
+        let mut estimate = Pose2::identity();
+        graph.add_node(estimate);
+        for k in 0..30 {
+            estimate *= step(k);
+            graph.add_node(estimate);
+            graph.add_constraint(odometry(k, k + 1, step(k), false));
+        }
+        for k in 0..24 {
+            let z = Pose2::new(Vector2::new(6.0, 0.0), 0.0);
+            graph.add_constraint(odometry(k, k + 6, z, true));
+        }
+        graph.optimize(50);
+        graph
+            .nodes()
+            .iter()
+            .enumerate()
+            .map(|(k, node)| (node.translation.vector - Vector2::new(k as f64, 0.0)).norm())
+            .collect()
+    }
+
+    #[test]
+    fn a_broken_match_gives_way_to_the_loops_only_when_every_constraint_is_robust() {
+        let worst = |errors: Vec<f64>| errors.into_iter().fold(0.0f64, f64::max);
+        let loops_only = worst(slid_corridor(Robust::Loops));
+        // 0.73 m of the 2 m stay: the loops that contradict the slide count for little.
+        assert!(loops_only > 0.5, "the slide stays: {loops_only} m");
+        let all = worst(slid_corridor(Robust::All));
+        assert!(
+            all < 0.1,
+            "every node back in place: {all} m (loops alone robust: {loops_only} m)"
+        );
     }
 
     /// The preconditioner inverts a block tridiagonal matrix exactly.
