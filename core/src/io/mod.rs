@@ -13,6 +13,7 @@ mod cloud_layout;
 mod error;
 mod info;
 mod las;
+mod mcap_frame;
 mod mcap_read;
 mod mcap_write;
 mod merge;
