@@ -103,9 +103,11 @@ fn the_window_connects_to_a_robot_approves_records_and_survives_its_death() {
     );
     std::thread::sleep(Duration::from_secs(2));
     h.state_mut().record(None);
+    // Finishing writes the file's chunks and summary: on two loaded cores (the suite beside a
+    // build) that took more than 10 s once. The wait ends as soon as it is done.
     wait_for(
         &mut h,
-        Duration::from_secs(10),
+        Duration::from_secs(60),
         "the recording finished",
         |a| {
             a.view
