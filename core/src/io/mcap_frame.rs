@@ -10,9 +10,9 @@ use mcap::records::{Record, op};
 
 /// One framed record: opcode, body range and the record's own offset.
 pub(super) struct Framed {
-    pub opcode: u8,
-    pub offset: usize,
-    pub body: (usize, usize),
+    pub(super) opcode: u8,
+    pub(super) offset: usize,
+    pub(super) body: (usize, usize),
 }
 
 /// Splits `buf[start..end]` into records; stops at the first record that does not fit.
@@ -81,7 +81,7 @@ enum Part {
 /// parses it: the crate reserves the declared length of a string up front, so a damaged length
 /// would make it allocate up to 4 GiB for a record of a few bytes. Parts that run past the end
 /// are left to the crate, which fails on them without allocating.
-pub(super) fn strings_fit(opcode: u8, body: &[u8]) -> Result<(), String> {
+fn strings_fit(opcode: u8, body: &[u8]) -> Result<(), String> {
     use Part::*;
     let layout: &[Part] = match opcode {
         op::HEADER => &[Str, Str],
