@@ -2,7 +2,8 @@
 //! a scanning motion of combined roll and pitch) and a holonomic UGV (seed 1: mecanum wheels,
 //! an RPLiDAR on top). Each carries out [`RobotCommand`]s and collides with the world.
 //!
-//! Owns the kinematics: planar motion with speed, turn-rate and acceleration limits, the body's
+//! Owns the kinematics: planar motion with speed, turn-rate and acceleration limits (a dog sent
+//! to a waypoint far off its heading brakes to a stop before it turns on the spot), the body's
 //! height, roll and pitch (terrain slope under the footprint, the scanning motion, the dog's gait
 //! bob), collision, and the motion quantities an IMU needs. Does not own the sensors (they take
 //! [`SimRobot::world_from_lidar`], or a [`PoseTrack`] of it within a sweep) nor the mission.
@@ -36,6 +37,9 @@ const SUBSTEP_M: f64 = 0.02;
 const SUBSTEP_RAD: f64 = 0.017_453_292_519_943_295;
 /// Below this speed (m/s) and turn rate (rad/s) the robot counts as standing.
 const STANDING: f64 = 0.02;
+/// The dog starts a turn on the spot once it walks slower than this (m/s); until then it
+/// brakes. 0.1 m/s: the body then drifts under a centimetre while the turn gets going.
+const TURN_IN_PLACE_BELOW_MPS: f64 = 0.1;
 
 /// What the robot is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -376,11 +380,18 @@ impl SimRobot {
                     wrap_angle(to_target.y.atan2(to_target.x) - self.posture.yaw_rad);
                 let turn = (p.heading_gain_per_s * heading_error)
                     .clamp(-p.max_yaw_rate_radps, p.max_yaw_rate_radps);
-                let v = match p.kind {
+                let walking = self.velocity.xy().norm() > TURN_IN_PLACE_BELOW_MPS;
+                let (v, brake) = match p.kind {
+                    // A turn on the spot begins once the walk has stopped, braking: a turn
+                    // while still walking sweeps the body along an arc off the path.
                     RobotKind::Dog if heading_error.abs() > p.turn_in_place_above_rad => {
-                        Vector3::new(0.0, 0.0, turn)
+                        if walking {
+                            (Vector3::zeros(), true)
+                        } else {
+                            (Vector3::new(0.0, 0.0, turn), false)
+                        }
                     }
-                    RobotKind::Dog => Vector3::new(speed * heading_error.cos(), 0.0, turn),
+                    RobotKind::Dog => (Vector3::new(speed * heading_error.cos(), 0.0, turn), false),
                     RobotKind::Ugv => {
                         let along = to_target / to_target.norm() * speed;
                         let (s, c) = self.posture.yaw_rad.sin_cos();
@@ -390,10 +401,13 @@ impl SimRobot {
                         } else {
                             0.0
                         };
-                        Vector3::new(c * along.x + s * along.y, -s * along.x + c * along.y, w)
+                        (
+                            Vector3::new(c * along.x + s * along.y, -s * along.x + c * along.y, w),
+                            false,
+                        )
                     }
                 };
-                (v, (0.0, 0.0), false, false)
+                (v, (0.0, 0.0), brake, false)
             }
         }
     }
