@@ -56,9 +56,14 @@ pub struct GeometricParams {
     /// skewed across a piece of an L joint or a wall holds a diagonal band of it, about half.
     pub min_mask_fill: f64,
     /// A squat arm (shorter than this many times its depth) must cover at least
-    /// `squat_min_mask_fill` of its rectangle. 1.8 and 0.7: a disc covers pi/4 of its square and
-    /// a tree crown seen from one side less (0.5-0.65 on the development sites), while a short
-    /// scaffold run or a tower is a filled rectangle (0.78 and up).
+    /// `squat_min_mask_fill` of its rectangle, or hold all four of its corners. 1.8 and 0.7: a
+    /// disc covers pi/4 of its square and a tree crown seen from one side less (0.5-0.65 on the
+    /// development sites), while a short scaffold run or a tower is a filled rectangle (0.78 and
+    /// up). A partly erected run (one bay up to its top, the next only standards and the first
+    /// lift's ledgers) covers less, but its end standards hold the four corners, which no crown
+    /// does (a disc none, a crown seen from one side at most the two on its chord). On sites
+    /// 0-99, of the 21 arms under both bars, the one true run (site 8's, 4.7 m x 2.8 m, 0.57
+    /// covered) held four corners, the crowns at most three.
     pub squat_aspect: f64,
     pub squat_min_mask_fill: f64,
     /// An arm no longer than this must hold tall pixels in at least three of the four corners
@@ -206,7 +211,10 @@ impl GeometricDetector {
             "hollow"
         } else if c.mask_fill < p.min_mask_fill {
             "skewed (the rectangle holds a diagonal band)"
-        } else if f.length_m < p.squat_aspect * f.depth_m && c.mask_fill < p.squat_min_mask_fill {
+        } else if f.length_m < p.squat_aspect * f.depth_m
+            && c.mask_fill < p.squat_min_mask_fill
+            && c.corners < 4
+        {
             "rounded (part of a tree crown)"
         } else if f.length_m <= p.round_max_length_m && c.corners < 3 {
             "corners empty (a tree crown seen past its middle)"
@@ -486,6 +494,33 @@ mod tests {
             (xs[0] - 2.0).abs() < 0.1 && (xs[1] - 10.0).abs() < 0.1,
             "{found:?}"
         );
+    }
+
+    #[test]
+    fn a_partly_erected_run_holds_its_corners_and_is_a_scaffold() {
+        let mut p = Planes::new();
+        // Two bays, 4.6 m x 2.8 m in all: the first 6 m tall and decked; the second only its
+        // standards and the first lift's ledgers (2 m) round a low base (0.4 m).
+        p.paint(&rect(0.0, 0.0, 0.0, -1.15, 0.0, 2.3, 2.8), 6.0, 0.9);
+        p.paint(&rect(0.0, 0.0, 0.0, 1.15, 0.0, 2.3, 2.8), 0.4, 0.5);
+        for (u, v, len, dep) in [
+            (1.15, 1.35, 2.3, 0.1),
+            (1.15, -1.35, 2.3, 0.1),
+            (2.25, 0.0, 0.1, 2.8),
+        ] {
+            p.paint(&rect(0.0, 0.0, 0.0, u, v, len, dep), 2.0, 0.9);
+        }
+        let detector = GeometricDetector::default();
+        let candidates = detector.candidates(&p.input()).expect("valid input");
+        let run = candidates
+            .iter()
+            .max_by_key(|c| c.pixels)
+            .expect("the run is a candidate");
+        let f = &run.footprint;
+        assert!(f.length_m < 1.8 * f.depth_m, "squat: {run:?}");
+        assert!(run.mask_fill < 0.7, "{run:?}");
+        assert_eq!(run.corners, 4, "{run:?}");
+        assert_eq!(run.reason, "scaffold", "{run:?}");
     }
 
     #[test]
