@@ -23,7 +23,7 @@ pub(super) const SAME_VIEWPOINT_M: f64 = 1.0;
 /// How far planning looks for a cell to start from when the robot stands on one it may not
 /// (after a dodge past an obstacle, or where the latest sweep left the ground unseen). 1 m: the
 /// robot's footprint and its inflation; farther, the robot is somewhere the grid cannot explain.
-const ESCAPE_RADIUS_M: f64 = 1.0;
+pub(super) const ESCAPE_RADIUS_M: f64 = 1.0;
 /// A frontier this close to one walked to before is not chosen again. 2 m: the robot saw what
 /// there was to see around it.
 const EXPLORED_RADIUS_M: f64 = 2.0;
@@ -83,6 +83,9 @@ pub(super) struct Route {
     pub target: Target,
     /// From the robot's position at planning time to the target, map frame.
     pub path_in_map: Vec<Point2<f64>>,
+    /// The robot stood where it may not (too near something) and is stepping out to the
+    /// path's second point without turning; the waypoints follow once it is out.
+    pub stepping_out: bool,
 }
 
 /// The viewpoints still to scan in tour order, and what the plan could not cover.

@@ -12,7 +12,8 @@
 //! `Done` (or `Idle` while detected scaffolds wait for approval). A route is planned again
 //! when the map shows it blocked ([`crate::plan::first_blocked`]), when scaffolds appear or
 //! change status, and on `Replan`; the way to a frontier ends early once the sweeps on it saw
-//! the ground behind the frontier.
+//! the ground behind the frontier. A robot standing where the grid says it may not steps out
+//! without turning before it follows a route.
 
 use nalgebra::Point2;
 
@@ -21,10 +22,13 @@ use super::planning::{self, Route, Target};
 /// The robot has made progress once it is this far from where it last did. 0.3 m: more than
 /// the gait's sway and a turn on the spot, less than a second of walking.
 const PROGRESS_M: f64 = 0.3;
+/// Speed of a step out of a cell the robot may not stand on, sideways or backwards. 0.3 m/s:
+/// the way out is at most a metre, and slow enough to stop on the next tick.
+const STEP_OUT_MPS: f64 = 0.3;
 use super::{Decision, Event, Mission, MissionState, Tick, ViewpointRef};
 use crate::plan::PlanError;
 use crate::scaffold::Status;
-use crate::types::{RobotCommand, Time};
+use crate::types::{RobotCommand, Time, Twist};
 
 impl Mission {
     /// Advances the mission to `now`: the robot commands to send and the events.
@@ -115,6 +119,12 @@ impl Mission {
         if (goal - robot).norm() <= self.config.arrival_tolerance_m {
             self.arrived(robot, &route, now, out);
             return;
+        }
+        if route.stepping_out && self.stepped_out(robot, &route.path_in_map) {
+            self.follow(&route.path_in_map, out);
+            if let Some(r) = self.route.as_mut() {
+                r.stepping_out = false;
+            }
         }
         let stall_ns = (self.config.stall_timeout_s * 1e9) as i64;
         match self.progress {
@@ -417,8 +427,31 @@ impl Mission {
         reason: &str,
         out: &mut Tick,
     ) {
-        let waypoints_m: Vec<Point2<f64>> = match path_in_map.len() {
-            0 | 1 => path_in_map.clone(),
+        let step_out = self.step_out_twist(&path_in_map);
+        let stepping_out = step_out.is_some();
+        match step_out {
+            Some(twist) => self.issue(RobotCommand::Velocity(twist), out),
+            None => self.follow(&path_in_map, out),
+        }
+        let goal = target.position();
+        self.route = Some(Route {
+            target,
+            path_in_map,
+            stepping_out,
+        });
+        let same_target = self
+            .progress
+            .is_some_and(|(_, _, towards)| (towards - goal).norm() <= planning::SAME_VIEWPOINT_M);
+        if !same_target {
+            self.progress = self.position().map(|p| (self.now, p, goal));
+        }
+        self.set_state(state, reason, &mut out.events);
+    }
+
+    /// Sends the robot along `path_in_map` (its first point is where the robot stands).
+    fn follow(&self, path_in_map: &[Point2<f64>], out: &mut Tick) {
+        let waypoints_m = match path_in_map.len() {
+            0 | 1 => path_in_map.to_vec(),
             _ => path_in_map[1..].to_vec(),
         };
         self.issue(
@@ -428,18 +461,39 @@ impl Mission {
             },
             out,
         );
-        let goal = target.position();
-        self.route = Some(Route {
-            target,
-            path_in_map,
-        });
-        let same_target = self
-            .progress
-            .is_some_and(|(_, _, towards)| (towards - goal).norm() <= planning::SAME_VIEWPOINT_M);
-        if !same_target {
-            self.progress = self.position().map(|p| (self.now, p, goal));
+    }
+
+    /// When the robot stands where the grid says it may not (nearer something than its
+    /// radius) and the path first steps out to a cell where it may: the body twist that walks
+    /// it there without turning. Turning on the spot there swings the body's corners, which
+    /// reach past the radius the grid keeps clear only along the body's sides, into what it
+    /// stands beside: on site 14 the dog, braking from a walk along a container to turn to a
+    /// new route, touched the container's corner and then hit it again at every turn it was
+    /// sent to make for 80 s.
+    fn step_out_twist(&self, path_in_map: &[Point2<f64>]) -> Option<Twist> {
+        let (grid, pose) = (self.grid.as_ref()?, self.pose?);
+        let (&from, &to) = (path_in_map.first()?, path_in_map.get(1)?);
+        if grid.traversable_at(from) || !grid.traversable_at(to) {
+            return None;
         }
-        self.set_state(state, reason, &mut out.events);
+        let to_in_robot = pose.inverse() * to;
+        let along = to_in_robot.coords;
+        let distance_m = along.norm();
+        if distance_m < 1e-6 || distance_m > planning::ESCAPE_RADIUS_M + grid.cell_m() {
+            return None;
+        }
+        let v = along * (STEP_OUT_MPS / distance_m);
+        Some(Twist::planar(v.x, v.y, 0.0))
+    }
+
+    /// Whether a step out (see [`Self::step_out_twist`]) is over: the robot stands where it
+    /// may, or it walked as far as the step.
+    fn stepped_out(&self, robot: Point2<f64>, path_in_map: &[Point2<f64>]) -> bool {
+        let (Some(&from), Some(&to)) = (path_in_map.first(), path_in_map.get(1)) else {
+            return true;
+        };
+        self.grid.as_ref().is_none_or(|g| g.traversable_at(robot))
+            || (robot - from).norm() >= (to - from).norm()
     }
 
     /// Stops the robot (when it was moving) and enters `state`.

@@ -412,3 +412,56 @@ fn a_pocket_of_unknown_ground_beside_the_robot_is_explored_before_it_walks_away_
         "{seed0:?}"
     );
 }
+
+#[test]
+fn a_robot_left_beside_a_wall_steps_away_from_it_before_it_turns() {
+    let mut run = Run::new(config(), &[(6.0, 0.0)]);
+    run.run_until(11.0);
+    // The robot walks on, then stops with a wall 0.25 m ahead of it (nearer than its radius):
+    // the map shows it only now.
+    run.stuck = true;
+    run.step();
+    run.stuck = false;
+    let (x, t) = (run.position.x, run.t_ns);
+    run.feed(stamped(&wall(x + 0.25, -2.0, x + 0.25, 2.0), t));
+    run.command(
+        "g",
+        Action::SetGoal {
+            x_m: -5.0,
+            y_m: 5.0,
+            yaw_rad: 0.0,
+        },
+    );
+    let issued = run.robot_commands().len();
+    run.step();
+    let after: Vec<RobotCommand> = run.robot_commands()[issued..]
+        .iter()
+        .map(|c| (*c).clone())
+        .collect();
+    // First a slow step straight back, away from the wall, not the waypoints (a turn there
+    // swings the body's corners into it).
+    match after.first() {
+        Some(RobotCommand::Velocity(twist)) => {
+            assert!(twist.linear_mps.x < -0.1, "{twist:?}");
+            assert!(twist.linear_mps.xy().norm() <= 0.31, "{twist:?}");
+            assert_eq!(twist.angular_radps.z, 0.0, "{twist:?}");
+        }
+        other => panic!("expected a step back, got {other:?} ({after:?})"),
+    }
+    // Once out, the waypoints; the robot never came nearer the wall, and reaches the goal.
+    let mut followed = false;
+    let mut reached = false;
+    while run.t_ns < t + 30_000_000_000 && !reached {
+        run.step();
+        assert!(
+            run.position.x <= x + 1e-9,
+            "towards the wall: {}",
+            run.position
+        );
+        followed |= run.robot_commands()[issued..]
+            .iter()
+            .any(|c| matches!(c, RobotCommand::FollowWaypoints { .. }));
+        reached = (run.position - Point2::new(-5.0, 5.0)).norm() < 0.31;
+    }
+    assert!(followed && reached, "{:?}", run.reasons());
+}
