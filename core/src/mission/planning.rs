@@ -4,8 +4,9 @@
 //! Owns [`Route`] and [`Target`] and the glue that calls [`crate::plan`]; not the algorithms.
 //! Exploration is deliberately simple (issue 5 allows it): a frontier is a reachable traversable
 //! cell with an unknown 4-neighbour inside the ROI, not near one walked to before; the robot
-//! explores the nearest (straight line) once the tour is empty, and before that only a frontier
-//! near it that the tour would reach later at a clearly higher cost ([`frontier_before_tour`]).
+//! explores the nearest (straight line) once the tour is empty, and before that only frontiers
+//! near it that make a clearly shorter plan explored now than left for later
+//! ([`frontier_before_tour`]).
 //! On the way, a frontier with no unknown ground left near it ([`Mission::frontier_open`]) is
 //! dropped, as if walked to.
 
@@ -49,8 +50,8 @@ const FRONTIER_SPACING_M: f64 = 5.0;
 /// ... and at most this many, nearest first (each is a search on the grid: a headless run
 /// took up to a half more wall time than with 6 within 15 m).
 const MAX_LOCAL_FRONTIERS: usize = 10;
-/// A frontier is visited before the tour goes on only when that saves at least this much
-/// against its cheapest place later in the tour. 5 m: the later place is a guess (the
+/// Frontiers are visited before the tour goes on only when that saves at least this much
+/// against leaving them for later ([`frontier_before_tour`]). 5 m: the later place is a guess (the
 /// frontier may be seen on the way, the tour change), so the saving must be clear.
 const FRONTIER_NOW_SAVING_M: f64 = 5.0;
 
@@ -344,41 +345,93 @@ impl Mission {
 }
 
 /// Which of the frontiers (nodes `viewpoints + 1 ..` of `matrix`, after the robot and the
-/// viewpoints) to explore before the tour's first viewpoint, if any: the one whose visit now
-/// (between the robot and the first viewpoint) costs at least [`FRONTIER_NOW_SAVING_M`] less
-/// than its cheapest place later in the tour (between two viewpoints, or after the last) and
-/// saves the most. Seed 0 explores only once every scaffold is scanned, and then walks back
+/// viewpoints) to explore before the tour's first viewpoint, if any. Whole plans are compared:
+/// the tour now and every frontier later ([`frontiers_later_m`]), against a walk over frontiers
+/// first (from any one of them on, nearest-neighbour: one, two, ... of them), then the tour,
+/// then the frontiers left. The walk that saves the most, at least [`FRONTIER_NOW_SAVING_M`],
+/// gives its first frontier. The frontiers left for later are priced together, so that a row
+/// of them, which one trip after the tour would sweep, does not look as dear as one trip each
+/// (site 8 took six in a row, each cheaper now than its own trip back, and then walked back
+/// 29 s to the tour). Seed 0 explores only once every scaffold is scanned, and then walks back
 /// across the site to the pockets it left behind.
 fn frontier_before_tour(
     matrix: &crate::plan::DistanceMatrix,
     tour: &[usize],
     viewpoints: usize,
 ) -> Option<usize> {
-    let (&first, rest) = tour.split_first()?;
-    let node = |i: usize| i + 1;
-    let frontiers = matrix.nodes().saturating_sub(viewpoints + 1);
+    let first = *tour.first()? + 1;
+    let frontiers: Vec<usize> = (viewpoints + 1..matrix.nodes()).collect();
+    let tour_first_m = matrix.get(0, first) + frontiers_later_m(matrix, tour, &frontiers);
     let mut best: Option<(f64, usize)> = None;
-    for j in 0..frontiers {
-        let f = viewpoints + 1 + j;
-        let insert = |a: usize, b: usize| matrix.get(a, f) + matrix.get(f, b) - matrix.get(a, b);
-        let now = insert(0, node(first));
-        if !now.is_finite() {
+    for (j, &start) in frontiers.iter().enumerate() {
+        let mut walked_m = matrix.get(0, start);
+        if !walked_m.is_finite() {
             continue;
         }
-        let mut later = tour
-            .last()
-            .map_or(f64::INFINITY, |&l| matrix.get(node(l), f));
-        let mut previous = first;
-        for &next in rest {
-            later = later.min(insert(node(previous), node(next)));
-            previous = next;
-        }
-        let saving = later - now;
-        if saving >= FRONTIER_NOW_SAVING_M && best.is_none_or(|(s, _)| saving > s) {
-            best = Some((saving, j));
+        let mut left: Vec<usize> = frontiers.iter().copied().filter(|&f| f != start).collect();
+        let mut at = start;
+        loop {
+            let plan_m = walked_m + matrix.get(at, first) + frontiers_later_m(matrix, tour, &left);
+            let saving = tour_first_m - plan_m;
+            if saving >= FRONTIER_NOW_SAVING_M && best.is_none_or(|(s, _)| saving > s) {
+                best = Some((saving, j));
+            }
+            let Some(k) = nearest_of(matrix, at, &left) else {
+                break;
+            };
+            let next = left.swap_remove(k);
+            walked_m += matrix.get(at, next);
+            at = next;
         }
     }
     best.map(|(_, j)| j)
+}
+
+/// What the `frontiers` (matrix nodes) add to the tour (`tour`: viewpoint indices, node
+/// `i + 1`) when they are left for later: cheapest insertion, one frontier at a time, between
+/// two viewpoints, next to a frontier already placed, or after the last. Frontiers near each
+/// other share one trip.
+fn frontiers_later_m(
+    matrix: &crate::plan::DistanceMatrix,
+    tour: &[usize],
+    frontiers: &[usize],
+) -> f64 {
+    let mut placed: Vec<usize> = tour.iter().map(|&i| i + 1).collect();
+    if placed.is_empty() {
+        return 0.0;
+    }
+    let mut left = frontiers.to_vec();
+    let mut added_m = 0.0;
+    loop {
+        let mut cheapest: Option<(f64, usize, usize)> = None;
+        for (k, &f) in left.iter().enumerate() {
+            for at in 0..placed.len() {
+                let a = placed[at];
+                let cost = match placed.get(at + 1) {
+                    Some(&b) => matrix.get(a, f) + matrix.get(f, b) - matrix.get(a, b),
+                    None => matrix.get(a, f),
+                };
+                if cost.is_finite() && cheapest.is_none_or(|(c, _, _)| cost < c) {
+                    cheapest = Some((cost, k, at));
+                }
+            }
+        }
+        let Some((cost, k, at)) = cheapest else {
+            return added_m;
+        };
+        placed.insert(at + 1, left.swap_remove(k));
+        added_m += cost;
+    }
+}
+
+/// The index in `nodes` of the node nearest `from` by a finite path, if any.
+fn nearest_of(matrix: &crate::plan::DistanceMatrix, from: usize, nodes: &[usize]) -> Option<usize> {
+    nodes
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| matrix.get(from, **n).is_finite())
+        .min_by(|a, b| matrix.get(from, *a.1).total_cmp(&matrix.get(from, *b.1)))
+        .map(|(k, _)| k)
 }
 
 /// The planner's tour, its first leg short: of the viewpoints about as near as the nearest
@@ -442,6 +495,50 @@ mod tests {
         assert_eq!(frontier_before_tour(&m, &[0], 1), Some(0));
         assert_eq!(m.leading(2).nodes(), 2);
         assert_eq!(m.leading(2).get(0, 1), 20.0);
+    }
+
+    /// Straight-line distances between points (the first is the robot).
+    fn euclidean(points: &[(f64, f64)]) -> DistanceMatrix {
+        let n = points.len();
+        let length_m = (0..n * n)
+            .map(|k| {
+                let ((ax, ay), (bx, by)) = (points[k / n], points[k % n]);
+                (ax - bx).hypot(ay - by)
+            })
+            .collect();
+        DistanceMatrix::from_lengths(n, length_m).expect("sizes agree")
+    }
+
+    #[test]
+    fn a_row_of_frontiers_that_one_trip_after_the_tour_sweeps_waits_for_it() {
+        // The robot at the origin; the tour goes 15 m south to A, then 25 m east to B. Frontiers
+        // in a row 4 m north, from x = 4 m to 24 m, 5 m apart.
+        let robot_and_tour = [(0.0, 0.0), (0.0, -15.0), (25.0, -15.0)];
+        let row = [
+            (4.0, 4.0),
+            (9.0, 4.0),
+            (14.0, 4.0),
+            (19.0, 4.0),
+            (24.0, 4.0),
+        ];
+        // The first alone: 10.1 m more now, 22.7 m later (between A and B): it goes first.
+        let alone = euclidean(&[&robot_and_tour[..], &row[..1]].concat());
+        assert_eq!(frontier_before_tour(&alone, &[0, 1], 2), Some(0));
+        // The whole row: one walk from B sweeps it (39 m), and no walk over part of it now
+        // comes out 5 m shorter. Each on its own looked 12.7 m cheaper now.
+        let whole = euclidean(&[&robot_and_tour[..], &row[..]].concat());
+        assert_eq!(frontier_before_tour(&whole, &[0, 1], 2), None);
+        assert!((frontiers_later_m(&whole, &[0, 1], &[3, 4, 5, 6, 7]) - 39.0).abs() < 0.1);
+        // A row the tour goes away from is walked now: west of the robot, the tour east.
+        let away = euclidean(&[
+            (0.0, 0.0),
+            (10.0, 0.0),
+            (10.0, 20.0),
+            (-5.0, 0.0),
+            (-10.0, 0.0),
+            (-15.0, 0.0),
+        ]);
+        assert_eq!(frontier_before_tour(&away, &[0, 1], 2), Some(0));
     }
 
     #[test]

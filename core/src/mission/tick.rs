@@ -5,8 +5,9 @@
 //! Owns the autonomy's transitions (and the teleop dead-man, checked on each tick). Choosing
 //! the next target, in order: the operator's goal; the initial scanning motion when nothing is
 //! known yet; with `survey_first`, the nearest frontier until, once, none is left (the region
-//! is mapped before the tour is planned over it); a frontier near the robot that costs less to
-//! explore now than anywhere later in the tour (planned order only); the first viewpoint of the
+//! is mapped before the tour is planned over it); a frontier near the robot when a walk over
+//! frontiers first makes a clearly shorter plan than leaving them for later (planned order
+//! only; `planning`); the first viewpoint of the
 //! tour (over the viewpoints of [`crate::plan::scan_points`] not scanned yet, a near first leg,
 //! the current target kept unless a tour is clearly shorter: `planning`); the nearest frontier; else
 //! `Done` (or `Idle` while detected scaffolds wait for approval). A route is planned again

@@ -382,14 +382,24 @@ fn a_scan_from_the_place_of_another_scaffolds_viewpoint_counts_for_it() {
 
 #[test]
 fn a_pocket_of_unknown_ground_beside_the_robot_is_explored_before_it_walks_away_from_it() {
-    // A scaffold far on the seen side (x = -9); the ground is unseen beyond x = 1, beside the
-    // robot. Seed 0's order walks to the scaffold first and comes back for the pocket after.
+    // A scaffold far on the seen side (x = -9); a pocket of unseen ground beside the robot,
+    // 2 m x 5 m (x from 1 to 3, y within 2.5 m). Seed 0's order walks to the scaffold first and
+    // comes back for the pocket after. (Unseen ground along the whole 20 m side, which one walk
+    // after the tour sweeps about as cheaply as a walk now, waits: the frontier tests of
+    // `planning`.)
     let first_after_initial_scan = |tour_order: TourOrder| {
         let config = MissionConfig {
             tour_order,
             ..config()
         };
         let mut run = Run::with_ground(config, &[(-9.0, 0.0)], 1.0);
+        for (x0, y0, x1, y1) in [
+            (1.0, -10.0, 10.0, -2.5),
+            (1.0, 2.5, 10.0, 10.0),
+            (3.0, -2.5, 10.0, 2.5),
+        ] {
+            run.feed(stamped(&plane(x0, y0, x1, y1, 0.0, 0.05), 0));
+        }
         run.run_until(60.0);
         let first = run
             .states()
