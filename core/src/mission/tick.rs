@@ -466,11 +466,9 @@ impl Mission {
 
     /// When the robot stands where the grid says it may not (nearer something than its
     /// radius) and the path first steps out to a cell where it may: the body twist that walks
-    /// it there without turning. Turning on the spot there swings the body's corners, which
-    /// reach past the radius the grid keeps clear only along the body's sides, into what it
-    /// stands beside: on site 14 the dog, braking from a walk along a container to turn to a
-    /// new route, touched the container's corner and then hit it again at every turn it was
-    /// sent to make for 80 s.
+    /// it there without turning. A turn on the spot there swings the body's corners (0.38 m
+    /// from its centre) into what stands nearer than that: on site 14 the dog, left 0.33 m from
+    /// a container's corner, hit it again at every turn it was sent to make for 80 s.
     fn step_out_twist(&self, path_in_map: &[Point2<f64>]) -> Option<Twist> {
         let (grid, pose) = (self.grid.as_ref()?, self.pose?);
         let (&from, &to) = (path_in_map.first()?, path_in_map.get(1)?);

@@ -153,6 +153,18 @@ impl Run {
         }
     }
 
+    /// The inspector's goal at (x, y), command id "g".
+    fn set_goal(&mut self, x_m: f64, y_m: f64) -> Vec<Event> {
+        self.command(
+            "g",
+            Action::SetGoal {
+                x_m,
+                y_m,
+                yaw_rad: 0.0,
+            },
+        )
+    }
+
     fn command(&mut self, id: &str, action: Action) -> Vec<Event> {
         let events = self
             .mission

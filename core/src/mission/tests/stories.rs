@@ -69,14 +69,7 @@ fn set_goal_goes_first() {
         run.mission.state(),
         MissionState::Approaching { .. }
     ));
-    run.command(
-        "g",
-        Action::SetGoal {
-            x_m: -5.0,
-            y_m: 5.0,
-            yaw_rad: 0.0,
-        },
-    );
+    run.set_goal(-5.0, 5.0);
     run.step();
     assert_eq!(
         run.mission.state(),
@@ -434,14 +427,7 @@ fn a_robot_left_beside_a_wall_steps_away_from_it_before_it_turns() {
     run.stuck = false;
     let (x, t) = (run.position.x, run.t_ns);
     run.feed(stamped(&wall(x + 0.25, -2.0, x + 0.25, 2.0), t));
-    run.command(
-        "g",
-        Action::SetGoal {
-            x_m: -5.0,
-            y_m: 5.0,
-            yaw_rad: 0.0,
-        },
-    );
+    run.set_goal(-5.0, 5.0);
     let issued = run.robot_commands().len();
     run.step();
     let after: Vec<RobotCommand> = run.robot_commands()[issued..]
