@@ -29,6 +29,7 @@ mod cost;
 pub mod explore;
 mod replan;
 mod scan_points;
+mod sight;
 mod smooth;
 mod tour;
 mod traversability;
@@ -41,7 +42,10 @@ pub use astar::{GridPath, astar};
 pub use clearance::distance_transform_m;
 pub use cost::{CostField, PathCostParams};
 pub use replan::{Blocked, first_blocked};
-pub use scan_points::{Face, ScanPlan, ScanPointParams, Uncovered, Viewpoint, scan_points};
+pub use scan_points::{
+    Face, ScanPlan, ScanPointParams, Uncovered, UncoveredReason, Viewpoint, scan_points,
+};
+pub use sight::Columns;
 pub use smooth::{segment_is_clear, smooth};
 pub use tour::{DistanceMatrix, Tour, distance_matrix, nearest_first, plan_tour, plan_tour_from};
 pub use traversability::{CellClass, TraversabilityGrid, TraversabilityParams, UnknownPolicy};

@@ -16,14 +16,17 @@
 //!    equal parts, one view each, so consecutive views overlap by at least `overlap`.
 //! 3. Each view stands on the face's normal through its part's centre. Where the robot cannot
 //!    stand there (an obstacle, too little clearance, unseen or unreachable space: the building
-//!    side of a scaffold against a wall), farther along the normal (up to 1.5 d: the top stays
-//!    in view, the points thin out) and shifted along the face as far as the overlap allows. A
-//!    part with no such place is reported in [`ScanPlan::uncovered`].
+//!    side of a scaffold against a wall) or where a solid hides the part from it (the building
+//!    a scaffold stands against, seen from its far side when `d` reaches past it:
+//!    [`super::sight`]), farther along the normal (up to 1.5 d: the top stays in view, the
+//!    points thin out) and shifted along the face as far as the overlap allows. A part with no
+//!    such place is reported in [`ScanPlan::uncovered`], with the reason.
 //!
 //! A viewpoint faces the middle of its part (yaw towards the face).
 
 use nalgebra::Point2;
 
+use super::sight::face_in_sight;
 use super::{PlanError, TraversabilityGrid};
 use crate::scaffold::{Scaffold, ScanDistanceParams, Status, scan_distance_m};
 
@@ -111,6 +114,19 @@ pub struct Uncovered {
     pub face: Face,
     pub part: usize,
     pub parts: usize,
+    pub reason: UncoveredReason,
+}
+
+/// Why a part of a face has no viewpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UncoveredReason {
+    /// No place the robot may stand and reach in front of it (an obstacle, too little
+    /// clearance, unseen or unreachable ground).
+    NoPlace,
+    /// Places to stand, but from each a solid hides the part ([`super::sight`]): the building
+    /// the scaffold stands against, seen from its far side.
+    Hidden,
 }
 
 /// The viewpoints of some scaffolds and what they leave uncovered.
@@ -164,13 +180,20 @@ pub fn scan_points(
             for part in 0..parts {
                 let u_mid = -0.5 * f.length_m + (part as f64 + 0.5) * part_m;
                 let target = to_map(u_mid, side * 0.5 * f.depth_m);
+                let face_points =
+                    [-0.5, 0.0, 0.5].map(|k| to_map(u_mid + k * part_m, side * 0.5 * f.depth_m));
+                let mut hidden = false;
                 let found = DISTANCE_FACTORS.iter().find_map(|&k| {
                     SHIFTS.iter().find_map(|&shift| {
                         let u = u_mid + shift * slack_m;
                         let p = to_map(u, side * (0.5 * f.depth_m + k * d));
                         let cell = grid.cell_of(p)?;
-                        (grid.is_traversable(cell) && reachable.get(cell) == Some(&true))
-                            .then_some((p, k * d))
+                        if !(grid.is_traversable(cell) && reachable.get(cell) == Some(&true)) {
+                            return None;
+                        }
+                        let seen = face_in_sight(grid, p, &face_points, f, s.height_m);
+                        hidden |= !seen;
+                        seen.then_some((p, k * d))
                     })
                 });
                 match found {
@@ -189,6 +212,11 @@ pub fn scan_points(
                         face,
                         part,
                         parts,
+                        reason: if hidden {
+                            UncoveredReason::Hidden
+                        } else {
+                            UncoveredReason::NoPlace
+                        },
                     }),
                 }
             }

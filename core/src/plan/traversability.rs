@@ -27,13 +27,16 @@
 //!
 //! Clearance: the exact Euclidean distance from the cell's centre to the nearest obstacle or
 //! step cell, less half a cell (the obstacle's point may lie anywhere in its cell), so it never
-//! overstates. A cell is traversable when its clearance is at least `robot_radius_m` (the
+//! overstates. The grid also keeps which 0.25 m cubes of each column above the ground hold a
+//! point ([`Columns`]), for the lines of sight of the viewpoints ([`super::sight`]).
+//! A cell is traversable when its clearance is at least `robot_radius_m` (the
 //! inflation by the robot's footprint) and it is neither roofed nor forbidden unknown space.
 
 use nalgebra::Point2;
 
 use super::PlanError;
 use super::clearance::distance_transform_m;
+use super::sight::Columns;
 use crate::map::VoxelMap;
 
 /// How far above the coarse ground a point may be and still be taken for the ground of its
@@ -172,6 +175,8 @@ pub struct TraversabilityGrid {
     rows: usize,
     class: Vec<CellClass>,
     ground_z_m: Vec<f32>,
+    /// Which 0.25 m cubes above the ground hold a point: lines of sight ([`super::sight`]).
+    columns: Columns,
     clearance_m: Vec<f32>,
     /// Cost multiplier of standing in the cell from the unknown policy: 1 seen, the policy's
     /// factor for unseen, infinite for forbidden.
@@ -271,10 +276,12 @@ impl TraversabilityGrid {
         let roof = params.roof_below_m as f32;
         let mut class = vec![CellClass::Unknown; n];
         let mut roofed = vec![false; n];
+        let mut columns = Columns::new(min_in_map, cols_f * cell_m, rows_f * cell_m);
         for chunk in map.chunks() {
             for p in &chunk.positions_m {
                 let Some(i) = cell_of(p) else { continue };
                 let above = p[2] - ground_z_m[i];
+                columns.mark(f64::from(p[0]), f64::from(p[1]), f64::from(above));
                 if above > step && above <= top {
                     class[i] = CellClass::Obstacle;
                 } else if above <= top && class[i] == CellClass::Unknown {
@@ -350,6 +357,7 @@ impl TraversabilityGrid {
             rows,
             class,
             ground_z_m,
+            columns,
             clearance_m,
             unknown_factor,
             map_version: map.version(),
@@ -421,6 +429,11 @@ impl TraversabilityGrid {
     /// The local ground height of a cell, map frame z.
     pub fn ground_z_m(&self, cell: usize) -> f32 {
         self.ground_z_m[cell]
+    }
+
+    /// Which cubes above the ground hold a point, for lines of sight.
+    pub fn columns(&self) -> &Columns {
+        &self.columns
     }
 
     /// The unknown policy's cost factor of the cell (1 for seen cells, infinite: forbidden).

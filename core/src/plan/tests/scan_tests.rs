@@ -127,6 +127,104 @@ fn the_building_side_of_a_scaffold_against_a_wall_is_reported_uncovered() {
     }
 }
 
+/// The ground round a building that stands on [x0, x1] x [y0, y1], and its four walls, `height_m`
+/// tall, as a robot that walked round it sees them: nothing inside.
+fn building(x0: f32, y0: f32, x1: f32, y1: f32, height_m: f32) -> Vec<[f32; 3]> {
+    let mut pts = ground(-25.0, -25.0, 25.0, y0);
+    pts.extend(ground(-25.0, y1, 25.0, 20.0));
+    pts.extend(ground(-25.0, y0, x0, y1));
+    pts.extend(ground(x1, y0, 25.0, y1));
+    pts.extend(wall(x0, y0, x1, y0, height_m));
+    pts.extend(wall(x0, y1, x1, y1, height_m));
+    pts.extend(wall(x0, y0, x0, y1, height_m));
+    pts.extend(wall(x1, y0, x1, y1, height_m));
+    pts
+}
+
+#[test]
+fn the_side_of_a_scaffold_against_a_building_gets_no_view_from_behind_the_building() {
+    // A building 10 m deep (y from -11.5 to -1.5), a 12 m scaffold tied to its front wall.
+    // Eq. 1 puts the view of the scaffold's back face 13.1 m behind it, on the ground behind
+    // the building, where the robot can walk round to: from there it would see the building.
+    let f = Footprint {
+        center_x_m: 0.0,
+        center_y_m: -0.5,
+        length_m: 12.0,
+        depth_m: 1.5,
+        yaw_rad: 0.0,
+    };
+    let mut pts = building(-10.0, -11.5, 10.0, -1.5, 15.0);
+    pts.extend(standards(&f, 12.0));
+    let robot = (-20.0, 15.0);
+    let grid = grid_of(&map_of(&pts), robot);
+    let reach = grid.reachable_from(p(robot));
+    let behind = grid.cell_of(p((0.0, -14.35))).unwrap();
+    assert!(
+        grid.is_traversable(behind) && reach[behind],
+        "the robot could stand there"
+    );
+    let plan = scan_points(
+        &[scaffold(3, f, 12.0)],
+        &grid,
+        &reach,
+        &ScanPointParams::default(),
+    )
+    .unwrap();
+    assert!(!plan.viewpoints.is_empty());
+    assert!(
+        plan.viewpoints.iter().all(|v| v.face == Face::Left),
+        "{:?}",
+        plan.viewpoints
+    );
+    assert!(!plan.uncovered.is_empty());
+    assert!(
+        plan.uncovered
+            .iter()
+            .all(|u| u.face == Face::Right && u.reason == crate::plan::UncoveredReason::Hidden)
+    );
+}
+
+#[test]
+fn a_scaffold_a_fence_or_a_pole_between_a_view_and_its_face_does_not_hide_it() {
+    // A 12 m scaffold in the open; in front of its left face (y > 0.75), 13.1 m out, stand a
+    // second tall scaffold (its inside seen), a 2.4 m hoarding and a pole, all between.
+    let f = Footprint {
+        center_x_m: 0.0,
+        center_y_m: 0.0,
+        length_m: 6.0,
+        depth_m: 1.5,
+        yaw_rad: 0.0,
+    };
+    let other = Footprint {
+        center_x_m: 0.0,
+        center_y_m: 5.0,
+        length_m: 8.0,
+        depth_m: 1.5,
+        yaw_rad: 0.0,
+    };
+    let mut pts = ground(-25.0, -25.0, 25.0, 20.0);
+    pts.extend(standards(&f, 12.0));
+    pts.extend(standards(&other, 14.0));
+    pts.extend(wall(-5.0, 9.0, 5.0, 9.0, 2.4));
+    pts.extend(post(0.5, 11.0, 0.2, 8.0));
+    let robot = (-20.0, 15.0);
+    let grid = grid_of(&map_of(&pts), robot);
+    let reach = grid.reachable_from(p(robot));
+    let plan = scan_points(
+        &[scaffold(4, f, 12.0)],
+        &grid,
+        &reach,
+        &ScanPointParams::default(),
+    )
+    .unwrap();
+    assert!(plan.uncovered.is_empty(), "{:?}", plan.uncovered);
+    assert!(
+        plan.viewpoints.iter().any(|v| v.face == Face::Left),
+        "{:?}",
+        plan.viewpoints
+    );
+}
+
 #[test]
 fn a_3_m_tower_gets_one_to_four_viewpoints_and_rejected_or_scanned_ones_none() {
     let f = Footprint {
