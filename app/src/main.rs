@@ -176,6 +176,10 @@ enum Command {
         /// baseline's order run as the mission itself, with its own journal and recording).
         #[arg(long, default_value = "planned", value_parser = parse_tour_order)]
         order: TourOrder,
+        /// Explore only once the tour is empty (seed 0's way), not frontiers near the robot
+        /// that make the whole plan shorter on the way.
+        #[arg(long)]
+        frontiers_after_tour: bool,
         /// Print the summary as JSON (keys in the README).
         #[arg(long)]
         json: bool,
@@ -407,6 +411,7 @@ fn main() -> ExitCode {
             lidar_mode,
             no_baseline,
             order,
+            frontiers_after_tour,
             json,
         }) => {
             let args = run_cmd::RunArgs {
@@ -422,6 +427,7 @@ fn main() -> ExitCode {
                 lidar_columns: lidar_mode,
                 baseline: !no_baseline,
                 tour_order: order,
+                frontiers_during_tour: !frontiers_after_tour,
             };
             run_cmd::run(&args).and_then(|summary| run_cmd::print_summary(&summary, json))
         }

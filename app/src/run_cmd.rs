@@ -56,6 +56,8 @@ pub struct RunArgs<'a> {
     pub baseline: bool,
     /// The mission's own tour order (the baseline's is always seed 0's).
     pub tour_order: TourOrder,
+    /// The mission's [`sitescan_core::mission::MissionConfig::frontiers_during_tour`].
+    pub frontiers_during_tour: bool,
 }
 
 /// The baseline mission: the same site, robot, detector, viewpoints and paths, visited in
@@ -134,6 +136,7 @@ pub fn run(args: &RunArgs<'_>) -> anyhow::Result<RunSummary> {
     config.mission.visit_unapproved = !args.wait_for_approval;
     config.sim.os1.columns = args.lidar_columns;
     config.mission.tour_order = args.tour_order;
+    config.mission.frontiers_during_tour = args.frontiers_during_tour;
     let mission_config = config.mission.clone();
     let baseline_config = args.baseline.then(|| {
         let mut c = config.clone();

@@ -75,6 +75,10 @@ pub struct MissionConfig {
     pub survey_first: bool,
     /// The order of visits. Default [`TourOrder::Planned`].
     pub tour_order: TourOrder,
+    /// With [`TourOrder::Planned`], explore a frontier near the robot before the tour goes on
+    /// when that makes the whole plan clearly shorter (`planning::frontier_before_tour`).
+    /// False: frontiers wait until the tour is empty, as in seed 0.
+    pub frontiers_during_tour: bool,
     /// Length of the scanning motion (seed 0: 10 s of roll and pitch).
     pub scan_duration_s: f64,
     /// The robot has arrived when its latest pose is this close to the target. 0.3 m: under the
@@ -111,6 +115,7 @@ impl Default for MissionConfig {
             visit_unapproved: true,
             survey_first: false,
             tour_order: TourOrder::Planned,
+            frontiers_during_tour: true,
             scan_duration_s: 10.0,
             arrival_tolerance_m: 0.3,
             blocked_check_period_s: 1.0,

@@ -170,7 +170,7 @@ impl Mission {
             });
         }
         // The local frontiers go into the same searches, after the viewpoints.
-        let frontiers = if todo.is_empty() {
+        let frontiers = if todo.is_empty() || !self.config.frontiers_during_tour {
             Vec::new()
         } else {
             self.local_frontiers(robot)?

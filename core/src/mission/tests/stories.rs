@@ -380,9 +380,10 @@ fn a_pocket_of_unknown_ground_beside_the_robot_is_explored_before_it_walks_away_
     // comes back for the pocket after. (Unseen ground along the whole 20 m side, which one walk
     // after the tour sweeps about as cheaply as a walk now, waits: the frontier tests of
     // `planning`.)
-    let first_after_initial_scan = |tour_order: TourOrder| {
+    let first_after_initial_scan = |tour_order: TourOrder, frontiers_during_tour: bool| {
         let config = MissionConfig {
             tour_order,
+            frontiers_during_tour,
             ..config()
         };
         let mut run = Run::with_ground(config, &[(-9.0, 0.0)], 1.0);
@@ -400,7 +401,7 @@ fn a_pocket_of_unknown_ground_beside_the_robot_is_explored_before_it_walks_away_
             .find(|s| !matches!(s, MissionState::InitialScan | MissionState::Idle));
         (first, run.visited(1))
     };
-    let (planned, then_the_scaffold) = first_after_initial_scan(TourOrder::Planned);
+    let (planned, then_the_scaffold) = first_after_initial_scan(TourOrder::Planned, true);
     assert!(
         matches!(planned, Some(MissionState::Exploring { x_m, .. }) if x_m > 0.5),
         "{planned:?}"
@@ -409,11 +410,17 @@ fn a_pocket_of_unknown_ground_beside_the_robot_is_explored_before_it_walks_away_
         then_the_scaffold,
         "the scaffold is visited after the pocket"
     );
-    let (seed0, _) = first_after_initial_scan(TourOrder::NearestFirst);
-    assert!(
-        matches!(seed0, Some(MissionState::Approaching { viewpoint }) if viewpoint.scaffold_id == 1),
-        "{seed0:?}"
-    );
+    // Seed 0's order, and the planner told to leave frontiers until the tour is empty, walk to
+    // the scaffold first.
+    for (order, frontiers_during_tour) in
+        [(TourOrder::NearestFirst, true), (TourOrder::Planned, false)]
+    {
+        let (first, _) = first_after_initial_scan(order, frontiers_during_tour);
+        assert!(
+            matches!(first, Some(MissionState::Approaching { viewpoint }) if viewpoint.scaffold_id == 1),
+            "{order:?}, frontiers during the tour {frontiers_during_tour}: {first:?}"
+        );
+    }
 }
 
 #[test]
