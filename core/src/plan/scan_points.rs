@@ -179,9 +179,10 @@ pub fn scan_points(
         for (face, side) in [(Face::Left, 1.0), (Face::Right, -1.0)] {
             for part in 0..parts {
                 let u_mid = -0.5 * f.length_m + (part as f64 + 0.5) * part_m;
-                let target = to_map(u_mid, side * 0.5 * f.depth_m);
+                // The part's two ends and its middle, on the face.
                 let face_points =
                     [-0.5, 0.0, 0.5].map(|k| to_map(u_mid + k * part_m, side * 0.5 * f.depth_m));
+                let target = face_points[1];
                 let mut hidden = false;
                 let found = DISTANCE_FACTORS.iter().find_map(|&k| {
                     SHIFTS.iter().find_map(|&shift| {

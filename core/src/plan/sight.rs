@@ -18,10 +18,10 @@ use super::TraversabilityGrid;
 use crate::types::Footprint;
 
 /// The LiDAR above the ground, metres: seed 0's dog carries its OS1 at about 0.75 m.
-pub const SENSOR_HEIGHT_M: f64 = 0.75;
+const SENSOR_HEIGHT_M: f64 = 0.75;
 /// Edge of the cubes. 0.25 m: a wall seen from 20 m (returns 12 cm apart) fills them, the
 /// tubes of a scaffold fill few of those a ray crosses.
-pub const CUBE_M: f64 = 0.25;
+const CUBE_M: f64 = 0.25;
 /// Points this low above their ground are ground, not obstacles to a line of sight.
 const ABOVE_GROUND_M: f64 = 0.3;
 /// Cubes of a column: 128 of 0.25 m, 32 m above the ground (the map's ROI ends 30 m above the
@@ -33,7 +33,7 @@ const TARGET_HEIGHTS: [f64; 3] = [0.3, 0.55, 0.8];
 const MIN_TARGET_M: f64 = 1.2;
 /// Rays of the nine that must reach the face. 2: one ray through a window or past a corner is
 /// not a view; two of nine are, and a scaffold in between stops about half of them.
-pub const RAYS_NEEDED: usize = 2;
+const RAYS_NEEDED: usize = 2;
 /// A ray ends this far before the face: 0.25 m, where the scaffold's outer tubes and the wall
 /// it is tied to (0.15-0.3 m off) stand.
 const NEAR_FACE_M: f64 = 0.25;
@@ -139,7 +139,7 @@ fn ray_clear(
         let t = at_m / length_m;
         let p = from + (to - from) * t;
         at_m += RAY_STEP_M;
-        if within(own, p) {
+        if own.contains(p.x, p.y, 0.0) {
             continue;
         }
         let Some(cell) = grid.cell_of(p) else {
@@ -151,15 +151,6 @@ fn ray_clear(
         }
     }
     true
-}
-
-/// Whether `p` lies in the footprint.
-fn within(f: &Footprint, p: Point2<f64>) -> bool {
-    let (cos, sin) = (f.yaw_rad.cos(), f.yaw_rad.sin());
-    let (dx, dy) = (p.x - f.center_x_m, p.y - f.center_y_m);
-    let u = cos * dx + sin * dy;
-    let v = -sin * dx + cos * dy;
-    u.abs() <= 0.5 * f.length_m && v.abs() <= 0.5 * f.depth_m
 }
 
 #[cfg(test)]
