@@ -12,7 +12,7 @@ use super::grid::{LogOddsGrid, floor_to_i64};
 
 /// `M` at a world point and `∇M` in 1/metre. Cells are sampled at their centres: I0 = (x0, y0),
 /// I1 = (x0+1, y0), I2 = (x0, y0+1), I3 = (x0+1, y0+1), with fx, fy the fractions past x0, y0.
-#[inline]
+#[inline(always)]
 pub fn value_and_gradient(grid: &LogOddsGrid, point_in_world: Point2<f64>) -> (f64, Vector2<f64>) {
     let g = grid.to_grid(point_in_world);
     let (c, r) = (floor_to_i64(g.x), floor_to_i64(g.y));

@@ -149,24 +149,32 @@ impl LogOddsGrid {
     /// `M` of the four cells (col, row), (col + 1, row), (col, row + 1), (col + 1, row + 1), as
     /// [`Self::prob`] gives each: what bilinear interpolation reads, with one bounds test where
     /// all four lie inside the grid (Gauss-Newton's inner loop).
-    #[inline]
+    #[inline(always)]
     pub fn prob_quad(&self, col: i64, row: i64) -> [f32; 4] {
         let inside = col >= 0
             && row >= 0
             && ((col + 1) as usize) < self.width
             && ((row + 1) as usize) < self.height;
         if !inside {
-            return [
-                self.prob(col, row),
-                self.prob(col + 1, row),
-                self.prob(col, row + 1),
-                self.prob(col + 1, row + 1),
-            ];
+            return self.prob_quad_at_edge(col, row);
         }
         let i = row as usize * self.width + col as usize;
         let j = i + self.width;
         let (below, above) = (&self.cells[i..i + 2], &self.cells[j..j + 2]);
         [below[0], below[1], above[0], above[1]].map(|cell| decode_prob(cell[PROB]))
+    }
+
+    /// [`Self::prob_quad`] where some of the four cells lie outside the grid: rare, so kept out
+    /// of the inner loop.
+    #[cold]
+    #[inline(never)]
+    fn prob_quad_at_edge(&self, col: i64, row: i64) -> [f32; 4] {
+        [
+            self.prob(col, row),
+            self.prob(col + 1, row),
+            self.prob(col, row + 1),
+            self.prob(col + 1, row + 1),
+        ]
     }
 
     /// Row `row`'s `M` with unobserved cells as 0 (not 0.5): what a correlative matcher scores,
