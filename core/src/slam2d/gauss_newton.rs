@@ -69,7 +69,8 @@ fn step(
     prior: Option<&PosePrior>,
 ) -> Option<Vector3<f64>> {
     let (sin, cos) = xi.z.sin_cos();
-    let mut h = Matrix3::zeros();
+    // H's six distinct entries (it is symmetric) and b, summed point by point.
+    let [mut h_xx, mut h_xy, mut h_xt, mut h_yy, mut h_yt, mut h_tt] = [0.0; 6];
     let mut b = Vector3::zeros();
     for p in points_in_robot {
         // Eq. 3: S_i(xi) = R(psi) s_i + (p_x, p_y).
@@ -78,9 +79,20 @@ fn step(
         // dS/dpsi = (-sin x - cos y, cos x - sin y).
         let ds_dpsi = Vector2::new(-sin * p.x - cos * p.y, cos * p.x - sin * p.y);
         let g = Vector3::new(grad.x, grad.y, grad.dot(&ds_dpsi));
-        h += g * g.transpose();
+        h_xx += g.x * g.x;
+        h_xy += g.x * g.y;
+        h_xt += g.x * g.z;
+        h_yy += g.y * g.y;
+        h_yt += g.y * g.z;
+        h_tt += g.z * g.z;
         b += g * (1.0 - m);
     }
+    #[rustfmt::skip]
+    let mut h = Matrix3::new(
+        h_xx, h_xy, h_xt,
+        h_xy, h_yy, h_yt,
+        h_xt, h_yt, h_tt,
+    );
     if let Some(prior) = prior {
         h += Matrix3::identity() * prior.weight;
         b += prior.residual(xi) * prior.weight;
