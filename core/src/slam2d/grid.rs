@@ -41,14 +41,48 @@ const STAMP: usize = 2;
 /// Adds `delta` to a cell's log-odds (clamped), updates its `M` and marks it changed by update
 /// `stamp`. A cell already at the limit keeps its probability: no `exp` for it.
 #[inline]
-fn add_to_cell(cell: &mut [u32; 3], delta: f32, stamp: u32) {
+fn add_to_cell(cell: &mut [u32; 3], delta: f32, stamp: u32, probs: &mut ProbCache) {
     let old = f32::from_bits(cell[LOG_ODDS]);
     let l = (old + delta).clamp(-LOG_ODDS_LIMIT, LOG_ODDS_LIMIT);
     if l != old || cell[STAMP] == 0 {
         cell[LOG_ODDS] = l.to_bits();
-        cell[PROB] = encode_prob(1.0 - 1.0 / (1.0 + l.exp()));
+        cell[PROB] = probs.encoded_prob(l);
     }
     cell[STAMP] = stamp;
+}
+
+/// Entries of [`ProbCache`].
+const PROB_CACHE_SIZE: usize = 256;
+
+/// The encoded `M` of the log-odds values met lately, so that a map update calls `exp` once per
+/// value rather than once per cell: the cells a beam frees take the same few values (0, one
+/// free step, two, ...), each the same float however many cells reach it. Direct-mapped on the
+/// log-odds' bits; an entry holds them and `M`'s bits, so a hit gives exactly what `exp` would.
+#[derive(Debug, Clone)]
+struct ProbCache {
+    entries: Box<[(u32, u32); PROB_CACHE_SIZE]>,
+}
+
+impl Default for ProbCache {
+    fn default() -> Self {
+        // Log-odds 0 maps to 0.5, encoded as 0: the zeroed entries are already right.
+        Self {
+            entries: Box::new([(0, 0); PROB_CACHE_SIZE]),
+        }
+    }
+}
+
+impl ProbCache {
+    #[inline]
+    fn encoded_prob(&mut self, l: f32) -> u32 {
+        let bits = l.to_bits();
+        let slot = (bits.wrapping_mul(0x9E37_79B9) >> 24) as usize % PROB_CACHE_SIZE;
+        let entry = &mut self.entries[slot];
+        if entry.0 != bits {
+            *entry = (bits, encode_prob(1.0 - 1.0 / (1.0 + l.exp())));
+        }
+        entry.1
+    }
 }
 
 /// A dense occupancy grid in log-odds, axis-aligned with the world frame.
@@ -72,6 +106,7 @@ pub struct LogOddsGrid {
     /// `lo > hi`.
     observed_lo: [i64; 2],
     observed_hi: [i64; 2],
+    probs: ProbCache,
 }
 
 impl LogOddsGrid {
@@ -85,6 +120,7 @@ impl LogOddsGrid {
             cells: Vec::new(),
             observed_lo: [i64::MAX, i64::MAX],
             observed_hi: [i64::MIN, i64::MIN],
+            probs: ProbCache::default(),
         }
     }
 
@@ -230,7 +266,7 @@ impl LogOddsGrid {
         if self.cells[i][STAMP] == stamp {
             return false;
         }
-        add_to_cell(&mut self.cells[i], delta, stamp);
+        add_to_cell(&mut self.cells[i], delta, stamp, &mut self.probs);
         self.note_observed([col, row], [col, row]);
         true
     }
@@ -264,7 +300,7 @@ impl LogOddsGrid {
         for _ in 0..count.min(steps) {
             let cell = &mut self.cells[i];
             if cell[STAMP] != stamp {
-                add_to_cell(cell, delta, stamp);
+                add_to_cell(cell, delta, stamp, &mut self.probs);
             }
             let e2 = 2 * err;
             if e2 >= dy {
@@ -432,6 +468,22 @@ mod tests {
                 assert_eq!(grid.prob_quad(c, r), four, "({c}, {r})");
             }
         }
+    }
+
+    /// A cached `M` is exactly what `exp` gives, for values met again and for values that
+    /// share a slot.
+    #[test]
+    fn cached_probabilities_are_exact() {
+        let mut probs = ProbCache::default();
+        let exact = |l: f32| encode_prob(1.0 - 1.0 / (1.0 + l.exp()));
+        let values: Vec<f32> = (-2000..=2000).map(|k| k as f32 * 0.004).collect();
+        for _ in 0..2 {
+            for &l in &values {
+                assert_eq!(probs.encoded_prob(l), exact(l), "{l}");
+            }
+        }
+        assert_eq!(probs.encoded_prob(0.0), exact(0.0));
+        assert_eq!(probs.encoded_prob(-0.0), exact(-0.0));
     }
 
     #[test]
