@@ -157,6 +157,33 @@ impl PrecomputedGrids {
         inside + border
     }
 
+    /// [`Self::score`] at `(dx, dy)`, `(dx + half, dy)`, `(dx, dy + half)` and
+    /// `(dx + half, dy + half)` (a search node's four children), in one pass over the scan: each
+    /// endpoint's four cells lie close together, so they are read while its cache lines are
+    /// fresh. Every shift must be at most the scan's `shifts`.
+    #[inline]
+    fn score_four(&self, level: usize, scan: &TurnedScan, dx: i64, dy: i64, half: i64) -> [u32; 4] {
+        let cells = &self.levels[level];
+        let shift = dy * self.stride + dx;
+        let (right, up) = (half, half * self.stride);
+        let mut sums = [0u32; 4];
+        for &o in &scan.offsets {
+            let i = o + shift;
+            sums[0] += u32::from(cells[i as usize]);
+            sums[1] += u32::from(cells[(i + right) as usize]);
+            sums[2] += u32::from(cells[(i + up) as usize]);
+            sums[3] += u32::from(cells[(i + up + right) as usize]);
+        }
+        for [c, r] in &scan.border {
+            let (c, r) = (c + dx, r + dy);
+            sums[0] += self.value(level, c, r);
+            sums[1] += self.value(level, c + half, r);
+            sums[2] += self.value(level, c, r + half);
+            sums[3] += self.value(level, c + half, r + half);
+        }
+        sums
+    }
+
     /// The best pose within `window_m` (x and y) and `window_rad` (yaw) of `centre` whose score
     /// is at least `min_score`, or `None`. The yaw step keeps the farthest used endpoint's arc
     /// under one cell; translations step by whole cells.
@@ -300,12 +327,21 @@ impl PrecomputedGrids {
                 let level = c.level - 1;
                 let half = 1i64 << level;
                 let mut children: Vec<Candidate> = Vec::with_capacity(4);
-                for (ox, oy) in [(0, 0), (half, 0), (0, half), (half, half)] {
+                // All four children inside the window: scored in one pass.
+                let four = (c.dx + half <= shifts && c.dy + half <= shifts)
+                    .then(|| self.score_four(level, &scans[c.yaw], c.dx, c.dy, half));
+                for (k, (ox, oy)) in [(0, 0), (half, 0), (0, half), (half, half)]
+                    .into_iter()
+                    .enumerate()
+                {
                     let (dx, dy) = (c.dx + ox, c.dy + oy);
                     if dx > shifts || dy > shifts {
                         continue;
                     }
-                    let s = score(level, c.yaw, dx, dy);
+                    let s = match four {
+                        Some(four) => four[k],
+                        None => score(level, c.yaw, dx, dy),
+                    };
                     if s >= bar {
                         children.push(Candidate {
                             level,
@@ -402,6 +438,39 @@ mod tests {
             );
         }
         (grid, points)
+    }
+
+    /// A node's four children scored in one pass are the four scores, on every level, for
+    /// endpoints well inside the raster and for ones at its edge (the border cells).
+    #[test]
+    fn four_children_scored_at_once_are_four_scores() {
+        let (grid, world_points) = mapped_corner();
+        let grids = PrecomputedGrids::new(&grid, 3);
+        let shifts = 12;
+        let corner = Vector2::new(grids.crop[0] as f64, grids.crop[1] as f64);
+        let cells = world_points.iter().map(|p| {
+            let g = (p.coords - grids.origin_m) / grids.cell_m - corner;
+            [floor_to_i64(g.x), floor_to_i64(g.y)]
+        });
+        let scan = grids.turned_scan(cells, shifts);
+        assert!(!scan.offsets.is_empty() && !scan.border.is_empty());
+        for level in 0..=grids.depth() {
+            let half = 1i64 << level;
+            for (dx, dy) in [
+                (-shifts, -shifts),
+                (-3, 5),
+                (0, 0),
+                (shifts - half, shifts - half),
+            ] {
+                let one_by_one = [(0, 0), (half, 0), (0, half), (half, half)]
+                    .map(|(ox, oy)| grids.score(level, &scan, dx + ox, dy + oy));
+                assert_eq!(
+                    grids.score_four(level, &scan, dx, dy, half),
+                    one_by_one,
+                    "level {level}, ({dx}, {dy})"
+                );
+            }
+        }
     }
 
     #[test]
