@@ -1,7 +1,8 @@
 //! One level of the multi-resolution map: a dense log-odds occupancy grid that grows on demand.
 //!
 //! Owns the cell storage (log-odds, the matching probability `M`, and which scan last touched a
-//! cell), the box of observed cells, the world <-> cell transforms, growth, and the update of
+//! cell), the cache of `M` by log-odds value that spares the updates most of their `exp`, the
+//! box of observed cells, the world <-> cell transforms, growth, and the update of
 //! one cell or of a Bresenham line of them. Cells are axis-aligned with the world; the grid's
 //! corner is always a whole number of cells from the world origin, so that the levels of
 //! [`super::MultiResolutionMap`] stay aligned. Does not own interpolation ([`super::bilinear`])
@@ -51,8 +52,9 @@ fn add_to_cell(cell: &mut [u32; 3], delta: f32, stamp: u32, probs: &mut ProbCach
     cell[STAMP] = stamp;
 }
 
-/// Entries of [`ProbCache`].
-const PROB_CACHE_SIZE: usize = 256;
+/// [`ProbCache`] has `2^PROB_CACHE_BITS` entries.
+const PROB_CACHE_BITS: u32 = 8;
+const PROB_CACHE_SIZE: usize = 1 << PROB_CACHE_BITS;
 
 /// The encoded `M` of the log-odds values met lately, so that a map update calls `exp` once per
 /// value rather than once per cell: the cells a beam frees take the same few values (0, one
@@ -76,7 +78,8 @@ impl ProbCache {
     #[inline]
     fn encoded_prob(&mut self, l: f32) -> u32 {
         let bits = l.to_bits();
-        let slot = (bits.wrapping_mul(0x9E37_79B9) >> 24) as usize % PROB_CACHE_SIZE;
+        // Fibonacci hashing: the top bits of the product spread nearby values apart.
+        let slot = (bits.wrapping_mul(0x9E37_79B9) >> (32 - PROB_CACHE_BITS)) as usize;
         let entry = &mut self.entries[slot];
         if entry.0 != bits {
             *entry = (bits, encode_prob(1.0 - 1.0 / (1.0 + l.exp())));
