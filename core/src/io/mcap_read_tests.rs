@@ -38,7 +38,7 @@ fn huge_string_length_in_a_record_is_an_error_not_an_allocation() {
 }
 
 /// A summary listing one chunk twice (see `chunk_listed_twice_in_the_index_falls_back_to_a_scan`
-/// in bag_tests.rs): refused, the scan reads the chunk once.
+/// in bag_damage_tests.rs): refused, the scan reads the chunk once.
 #[test]
 fn chunk_indexed_twice_falls_back_to_scanning() {
     use crate::io::{McapWriter, Message};
