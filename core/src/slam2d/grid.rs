@@ -89,7 +89,7 @@ impl ProbCache {
 }
 
 /// A dense occupancy grid in log-odds, axis-aligned with the world frame.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct LogOddsGrid {
     cell_m: f64,
     /// Cell index (in whole cells from the world origin) of this grid's cell (0, 0).
@@ -110,6 +110,32 @@ pub struct LogOddsGrid {
     observed_lo: [i64; 2],
     observed_hi: [i64; 2],
     probs: ProbCache,
+}
+
+impl Clone for LogOddsGrid {
+    /// Copies the observed box only: every other cell is unknown, all zero bits, and stays
+    /// untouched zeroed memory in the copy as in the original (a submap sized for what its scans
+    /// can reach is mostly never seen; copying all of it cost a page fault per 4 KiB).
+    fn clone(&self) -> Self {
+        let mut cells = vec![[0; 3]; self.cells.len()];
+        if let Some((lo, hi)) = self.observed_box() {
+            let (c0, c1) = (lo[0] as usize, hi[0] as usize + 1);
+            for row in lo[1] as usize..=hi[1] as usize {
+                let range = row * self.width + c0..row * self.width + c1;
+                cells[range.clone()].copy_from_slice(&self.cells[range]);
+            }
+        }
+        Self {
+            cell_m: self.cell_m,
+            origin_cell: self.origin_cell,
+            width: self.width,
+            height: self.height,
+            cells,
+            observed_lo: self.observed_lo,
+            observed_hi: self.observed_hi,
+            probs: self.probs.clone(),
+        }
+    }
 }
 
 impl LogOddsGrid {
@@ -487,6 +513,28 @@ mod tests {
         }
         assert_eq!(probs.encoded_prob(0.0), exact(0.0));
         assert_eq!(probs.encoded_prob(-0.0), exact(-0.0));
+    }
+
+    /// A copy holds every cell the original does, inside the observed box and out (unknown),
+    /// and takes updates of its own.
+    #[test]
+    fn a_copy_is_the_grid() {
+        let mut grid = LogOddsGrid::covering(0.1, Point2::new(0.0, 0.0), Point2::new(2.99, 1.99));
+        grid.add_once_along([3, 2], [20, 15], 30, -0.4, 1);
+        assert!(grid.add_once(20, 15, 2.2, 1));
+        assert!(grid.add_once(4, 17, 1.1, 2));
+        let mut copy = grid.clone();
+        let (w, h) = (grid.width() as i64, grid.height() as i64);
+        for c in -1..=w {
+            for r in -1..=h {
+                assert_eq!(copy.log_odds(c, r), grid.log_odds(c, r), "({c}, {r})");
+                assert_eq!(copy.prob(c, r), grid.prob(c, r), "({c}, {r})");
+                assert_eq!(copy.is_observed(c, r), grid.is_observed(c, r), "({c}, {r})");
+            }
+        }
+        assert_eq!(copy.observed_box(), grid.observed_box());
+        assert!(copy.add_once(28, 1, 1.0, 3));
+        assert!(copy.is_observed(28, 1) && !grid.is_observed(28, 1));
     }
 
     #[test]
