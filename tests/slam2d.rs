@@ -41,11 +41,11 @@ fn number(report: &serde_json::Value, key: &str) -> f64 {
         .unwrap_or_else(|| panic!("report has no number `{key}`: {report}"))
 }
 
-fn check_carmen_log(name: &str, scans: u64) {
-    check_carmen_log_with(name, scans, &[]);
+fn check_carmen_log(name: &str, scans: u64) -> serde_json::Value {
+    check_carmen_log_with(name, scans, &[])
 }
 
-fn check_carmen_log_with(name: &str, scans: u64, extra: &[&str]) {
+fn check_carmen_log_with(name: &str, scans: u64, extra: &[&str]) -> serde_json::Value {
     let report = slam2d_json(&common::shared_data(&format!("carmen/{name}")), extra);
     assert_eq!(report["scans"].as_u64(), Some(scans), "{name}");
     if extra.contains(&"--hector") {
@@ -76,6 +76,7 @@ fn check_carmen_log_with(name: &str, scans: u64, extra: &[&str]) {
     assert!(number(&report, "rpe_rot_deg_per_m").is_finite());
     assert!(number(&report, "map_cells") > 10_000.0);
     assert!(report["breaks"].is_array(), "{report}");
+    report
 }
 
 #[test]
@@ -83,10 +84,15 @@ fn intel_lab_stays_within_the_bar_against_the_corrected_poses() {
     check_carmen_log("intel-corrected.log.gz", 910);
 }
 
+/// csail's scan 53 turns 65 degrees (1.3 m) where the constant-velocity prediction turns the
+/// other way; decided at once, the front end took a pose 84 degrees off and nine scans followed
+/// it up to 2.4 m off (ATE 0.34 m). The scans after it decide it now.
 #[test]
-#[ignore = "bar not met yet: after a turn at scan 53 (1.3 m and 65 deg in the reference) the front end puts nine scans up to 2.4 m off, and no loop sees them (ATE 0.34 m, 0.14 m without those nine; RPE 2.15 %); run with --ignored"]
 fn csail_stays_within_the_bar_against_the_corrected_poses() {
-    check_carmen_log("csail-corrected.log.gz", 406);
+    let report = check_carmen_log("csail-corrected.log.gz", 406);
+    let delayed = report["delayed_decisions"].as_u64().expect("a count");
+    let changed = report["changed_decisions"].as_u64().expect("a count");
+    assert!(changed >= 1 && changed <= delayed, "{report}");
 }
 
 #[test]

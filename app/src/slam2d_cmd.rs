@@ -47,6 +47,10 @@ pub struct Slam2dReport {
     pub method: &'static str,
     /// Loop constraints the graph took (0 for `hector`).
     pub loop_closures: usize,
+    /// Scans two distinct poses fitted about equally, decided by the scans after them (`graph`
+    /// only; `core::slam2d::graph_slam::delayed`), and of those the ones where the runner-up won.
+    pub delayed_decisions: usize,
+    pub changed_decisions: usize,
     pub scans: usize,
     /// SLAM updates per second of wall time (reading the log excluded), one thread.
     pub scans_per_s: f64,
@@ -108,6 +112,8 @@ struct SlamResult {
     growing_s: f64,
     used_odometry: bool,
     loop_closures: usize,
+    delayed_decisions: usize,
+    changed_decisions: usize,
 }
 
 fn run_slam(log: &LaserLog, params: &SlamParams, hector: bool, keep_growing: bool) -> SlamResult {
@@ -134,6 +140,8 @@ fn run_slam(log: &LaserLog, params: &SlamParams, hector: bool, keep_growing: boo
             growing_s,
             used_odometry: slam.used_odometry(),
             loop_closures: 0,
+            delayed_decisions: 0,
+            changed_decisions: 0,
         }
     } else {
         let mut slam = GraphSlam::new(params.clone());
@@ -150,6 +158,8 @@ fn run_slam(log: &LaserLog, params: &SlamParams, hector: bool, keep_growing: boo
             growing_s,
             used_odometry: slam.used_odometry(),
             loop_closures: slam.loop_closures(),
+            delayed_decisions: slam.delayed_decisions(),
+            changed_decisions: slam.changed_decisions(),
         }
     }
 }
@@ -194,6 +204,8 @@ pub fn run(
         format: log.format,
         method: if hector { "hector" } else { "graph" },
         loop_closures: result.loop_closures,
+        delayed_decisions: result.delayed_decisions,
+        changed_decisions: result.changed_decisions,
         scans: log.scans.len(),
         scans_per_s: log.scans.len() as f64 / elapsed_s.max(1e-9),
         map_cells: grid
@@ -229,13 +241,15 @@ pub fn print_report(report: &Slam2dReport, json: bool) -> anyhow::Result<()> {
         return Ok(());
     }
     println!(
-        "{} ({}): {} scans, {:.0} scans/s, {} ({} loop closures)",
+        "{} ({}): {} scans, {:.0} scans/s, {} ({} loop closures, {} of {} delayed decisions changed)",
         report.input,
         report.format,
         report.scans,
         report.scans_per_s,
         report.method,
-        report.loop_closures
+        report.loop_closures,
+        report.changed_decisions,
+        report.delayed_decisions
     );
     println!(
         "map: {} observed cells, {} occupied, {} m cells; odometry {}",

@@ -14,7 +14,9 @@
 //! ([`super::pose_graph`], a Cauchy kernel on every constraint, so that a match the front end
 //! got wrong gives way to the loops) when loops came in, at most every 30 scans, and once more
 //! at the end ([`GraphSlam::optimize`]). Drawing the old scans at their optimised poses lets a
-//! corrected part of the map close the next loop. The map it
+//! corrected part of the map close the next loop. A scan that two distinct poses fit about
+//! equally well is decided by the scans after it (`delayed.rs`: the pipeline is copied, the copy
+//! takes the runner-up, and the one whose next matches cost less is kept). The map it
 //! publishes is rebuilt from the optimised poses. No wall clock, no threads.
 
 use nalgebra::{Matrix3, Point2, Vector2};
@@ -22,7 +24,7 @@ use nalgebra::{Matrix3, Point2, Vector2};
 use super::StampedPose2;
 use super::branch_and_bound::{Found, PrecomputedGrids};
 use super::gauss_newton::{hessian, score};
-use super::matching::{match_next, odometry_step, refine};
+use super::matching::{Candidate, match_ranked, odometry_step, refine};
 use super::multires::MultiResolutionMap;
 use super::params::SlamParams;
 use super::pose_graph::{Constraint, PoseGraph, Robust};
@@ -54,6 +56,9 @@ const SUBMAP_TRAVEL_M: f64 = 10.0;
 /// The weakest information a match can give, per direction (1 m, 1 m, 0.3 rad): a scan that saw
 /// no structure still ties its node to the previous one loosely.
 const INFORMATION_FLOOR: [f64; 3] = [1.0, 1.0, 10.0];
+
+#[path = "delayed.rs"]
+mod delayed;
 
 /// A local map of the front end, drawn in its own frame (never moved).
 #[derive(Debug, Clone)]
@@ -93,6 +98,22 @@ pub struct GraphSlam {
     /// Loop constraints added since the last optimisation, and the scan it ran at.
     unoptimized_loops: usize,
     last_optimized: usize,
+    /// The other hypothesis while a decision is delayed ([`delayed`]).
+    branch: Option<Box<delayed::Branch>>,
+    /// Sum of the chosen matches' costs per endpoint since the last ambiguous scan.
+    window_cost: f64,
+    delayed_decisions: usize,
+    changed_decisions: usize,
+}
+
+/// A scan matched against the front end's submap, not yet added: its endpoints and every
+/// start's result, least cost first (none before there is a submap).
+#[derive(Debug, Clone)]
+struct Matched {
+    stamp: Time,
+    points: Vec<Point2<f64>>,
+    odometry_prior: Option<Pose2>,
+    candidates: Vec<Candidate>,
 }
 
 impl GraphSlam {
@@ -113,6 +134,10 @@ impl GraphSlam {
             loop_closing: true,
             unoptimized_loops: 0,
             last_optimized: 0,
+            branch: None,
+            window_cost: 0.0,
+            delayed_decisions: 0,
+            changed_decisions: 0,
         }
     }
 
@@ -131,22 +156,51 @@ impl GraphSlam {
         &self.params
     }
 
-    /// Matches one scan and returns the robot's pose `world_from_robot` in the optimised map.
-    /// `odometry_prior` is as in [`super::HectorSlam::update`].
-    pub fn update(&mut self, scan: &LaserScan, odometry_prior: Option<Pose2>) -> Pose2 {
+    /// The scan's endpoints and its candidate poses in the front end's frame.
+    fn match_scan(&self, scan: &LaserScan, odometry_prior: Option<Pose2>) -> Matched {
         let points = endpoints_in_robot(
             scan,
             &self.robot_from_laser,
             self.params.min_range_m,
             self.params.max_range_m,
         );
+        let map = self.active.first().map(|&s| &self.submaps[s].map);
+        let candidates = match (self.nodes.last(), map) {
+            (Some(previous), Some(map)) => match_ranked(
+                map,
+                &self.params,
+                &previous.frontend_from_robot,
+                &points,
+                &self.last_step,
+                odometry_step(odometry_prior, self.last_odometry),
+                &self.step_sizes,
+            ),
+            _ => Vec::new(),
+        };
+        Matched {
+            stamp: scan.stamp,
+            points,
+            odometry_prior,
+            candidates,
+        }
+    }
+
+    /// Adds the matched scan at the `chosen` candidate (the prediction without one) and returns
+    /// the robot's pose `world_from_robot` in the optimised map.
+    fn add(&mut self, matched: Matched, chosen: Option<Candidate>) -> Pose2 {
+        let Matched {
+            stamp,
+            points,
+            odometry_prior,
+            ..
+        } = matched;
         self.used_odometry |= odometry_prior.is_some();
         let index = self.nodes.len();
         let Some(previous) = self.nodes.last() else {
             let start = odometry_prior.unwrap_or_else(Pose2::identity);
             self.graph.add_node(start);
             self.nodes.push(Node {
-                stamp: scan.stamp,
+                stamp,
                 points,
                 frontend_from_robot: start,
                 inserted: false,
@@ -157,26 +211,21 @@ impl GraphSlam {
         };
         let previous_frontend = previous.frontend_from_robot;
         let odometry_step = odometry_step(odometry_prior, self.last_odometry);
-        let matched = match self.active.first().map(|&s| &self.submaps[s].map) {
-            Some(map) => {
-                let pose = match_next(
-                    map,
-                    &self.params,
-                    &previous_frontend,
-                    &points,
-                    &self.last_step,
-                    odometry_step,
-                    &self.step_sizes,
-                );
-                let information = self.information(map.finest(), &points, &pose);
-                (pose, information)
-            }
-            None => (
-                previous_frontend * odometry_step.unwrap_or(self.last_step),
-                Matrix3::from_diagonal(&INFORMATION_FLOOR.into()),
-            ),
-        };
-        let (frontend_from_robot, information) = matched;
+        let prediction = previous_frontend * odometry_step.unwrap_or(self.last_step);
+        let (frontend_from_robot, information) =
+            match self.active.first().map(|&s| &self.submaps[s].map) {
+                Some(map) => {
+                    let pose = chosen.map_or(prediction, |c| c.world_from_robot);
+                    (pose, self.information(map.finest(), &points, &pose))
+                }
+                None => (
+                    prediction,
+                    Matrix3::from_diagonal(&INFORMATION_FLOOR.into()),
+                ),
+            };
+        if let Some(c) = chosen {
+            self.window_cost += c.cost / points.len().max(1) as f64;
+        }
         let step = previous_frontend.inverse() * frontend_from_robot;
         self.last_step = step;
         self.step_sizes.push(&step);
@@ -191,7 +240,7 @@ impl GraphSlam {
             is_loop: false,
         });
         self.nodes.push(Node {
-            stamp: scan.stamp,
+            stamp,
             points,
             frontend_from_robot,
             inserted: false,
@@ -402,6 +451,16 @@ impl GraphSlam {
 
     pub fn submaps(&self) -> usize {
         self.submaps.len()
+    }
+
+    /// Scans whose choice was ambiguous and waited for the scans after them (`delayed.rs`).
+    pub fn delayed_decisions(&self) -> usize {
+        self.delayed_decisions
+    }
+
+    /// Of those, the ones where the runner-up won: the trajectory from there was replaced.
+    pub fn changed_decisions(&self) -> usize {
+        self.changed_decisions
     }
 
     /// Optimises the whole graph once more (say, at the end of a log).

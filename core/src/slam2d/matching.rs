@@ -31,6 +31,29 @@ pub fn match_next(
     odometry_step: Option<Pose2>,
     sizes: &StepSizes,
 ) -> Pose2 {
+    let ranked = match_ranked(
+        map,
+        params,
+        previous,
+        points,
+        last_step,
+        odometry_step,
+        sizes,
+    );
+    let prediction = previous * odometry_step.unwrap_or(*last_step);
+    ranked.first().map_or(prediction, |c| c.world_from_robot)
+}
+
+/// [`match_next`]'s candidates, each start's result, least cost first (see [`ranked_matches`]).
+pub fn match_ranked(
+    map: &MultiResolutionMap,
+    params: &SlamParams,
+    previous: &Pose2,
+    points: &[Point2<f64>],
+    last_step: &Pose2,
+    odometry_step: Option<Pose2>,
+    sizes: &StepSizes,
+) -> Vec<Candidate> {
     let thresholds = sub_sampled_thresholds(sizes, params, odometry_step);
     let starts = starts(
         map,
@@ -45,7 +68,7 @@ pub fn match_next(
         previous,
         thresholds,
     });
-    best_match(map, params, points, &starts, sub_sampled)
+    ranked_matches(map, params, points, &starts, sub_sampled)
 }
 
 /// The thresholds of a sub-sampled log, when matching without odometry, the weight is not 0
@@ -105,12 +128,15 @@ const SEARCH_MIN_SCORE: f64 = 0.05;
 /// The search gives this many distinct poses as starts (best first). The best pose on the coarse
 /// level is not always the right one: a doorway or a turn of the corridor aliases it, and on
 /// intel a third, on csail half of the front end's breaks came from a search that missed the
-/// right pose although it cost less. Gauss-Newton from each of four decides. The four CARMEN
-/// logs, each also from its 8th, 16th, 31st and 46th scan: with one start the front end broke
-/// (three scans' motion off the reference by over 0.3 m or 5 deg) 103 times on intel, 65 on
-/// csail, 6 on seattle, 1 on freiburg-101; with four (and [`COMPARE_LEVEL`]) 48, 32, 1, 0.
-/// Six or eight broke about as often and ran slower.
-const SEARCH_STARTS: usize = 4;
+/// right pose although it cost less. Gauss-Newton from each decides. The four CARMEN logs, each
+/// also from its 8th, 16th, 31st and 46th scan: with one start the front end broke (three
+/// scans' motion off the reference by over 0.3 m or 5 deg) 103 times on intel, 65 on csail, 6
+/// on seattle, 1 on freiburg-101; with four (and [`COMPARE_LEVEL`]) 48, 32, 1, 0. Eight, for
+/// [`super::GraphSlam`]'s delayed decisions: at csail's scan 53 (a turn of 65 degrees where
+/// the constant-velocity prediction turns -22) the right pose is the search's fifth to eighth,
+/// and it is the runner-up that the decision must see; eight alone, without the delayed
+/// decision, broke about as often as four.
+const SEARCH_STARTS: usize = 8;
 /// Starts are compared by their cost on this level: 1, the 0.1 m cells. On the finest level a
 /// wall seen edge-on from afar is a dotted line of hits (one beam per degree reaches it every
 /// few cells), while the wall beside the robot's last poses is solid; a scan taken a metre on
@@ -168,6 +194,29 @@ pub fn best_match(
     starts: &[Pose2],
     sub_sampled: Option<SubSampled<'_>>,
 ) -> Pose2 {
+    let prediction = starts.first().copied().unwrap_or_default();
+    ranked_matches(map, params, points, starts, sub_sampled)
+        .first()
+        .map_or(prediction, |c| c.world_from_robot)
+}
+
+/// A start's result after Gauss-Newton and its cost on [`COMPARE_LEVEL`] (prior and shortfall
+/// included).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Candidate {
+    pub world_from_robot: Pose2,
+    pub cost: f64,
+}
+
+/// [`best_match`]'s results from every distinct start, least cost first (a stable sort: of
+/// equal costs, the earlier start first).
+pub fn ranked_matches(
+    map: &MultiResolutionMap,
+    params: &SlamParams,
+    points: &[Point2<f64>],
+    starts: &[Pose2],
+    sub_sampled: Option<SubSampled<'_>>,
+) -> Vec<Candidate> {
     let levels = map.levels();
     let compared = levels.get(COMPARE_LEVEL).unwrap_or_else(|| map.finest());
     let prediction = starts.first().copied().unwrap_or_default();
@@ -175,7 +224,7 @@ pub fn best_match(
         world_from_robot: prediction,
         weight: params.prior_weight_per_point * points.len() as f64,
     };
-    let mut best = (f64::INFINITY, prediction);
+    let mut ranked: Vec<Candidate> = Vec::with_capacity(starts.len());
     for (i, start) in starts.iter().enumerate() {
         if starts[..i].iter().any(|earlier| same_start(earlier, start)) {
             continue;
@@ -189,12 +238,17 @@ pub fn best_match(
         } else {
             0.0
         };
-        let c = cost(compared, points, &pose, Some(&prior)) + penalty;
-        if c < best.0 {
-            best = (c, pose);
+        let cost = cost(compared, points, &pose, Some(&prior)) + penalty;
+        if !cost.is_finite() {
+            continue;
         }
+        ranked.push(Candidate {
+            world_from_robot: pose,
+            cost,
+        });
     }
-    best.1
+    ranked.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+    ranked
 }
 
 /// Two starts this close lead Gauss-Newton to the same pose (one cell of the search level, and

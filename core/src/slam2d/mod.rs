@@ -8,7 +8,7 @@
 //! casting ([`ray_update`]), the scan endpoints ([`scan_points`]) and two pipelines: Hector's
 //! own ([`HectorSlam`]: one map, no loop closure) and one that closes loops ([`GraphSlam`]:
 //! the same matching on local submaps, a [`pose_graph`] over every scan, loop constraints found
-//! by branch and bound). [`keyframes`] refines a front end's trajectory afterwards: a pose
+//! by branch and bound, and ambiguous scans decided by the scans after them). [`keyframes`] refines a front end's trajectory afterwards: a pose
 //! graph over keyframes matched by point-to-line [`icp`]. None reads ground truth; trajectory and map errors are in
 //! [`crate::metrics`]. Reading logs is [`crate::io`]'s.
 //!

@@ -70,6 +70,12 @@ pub struct SlamParams {
     /// Hessian is large across walls and small along a corridor, so the graph bends where the
     /// scans left it free.
     pub match_information_scale: f64,
+    /// [`super::GraphSlam`] only: scans after an ambiguous one that decide it (the delayed
+    /// decision, `graph_slam::delayed`); 0 decides at once. 15: csail's wrong turn at scan 53
+    /// comes back onto the old map nine scans later. intel and csail, each from ten first
+    /// scans: 9/10 and 7/10 runs within the bar at 10 scans, 9/10 and 8/10 at 15, 9/10
+    /// and 7/10 at 20 (9/10 and 3/10 without).
+    pub decision_scans: usize,
 }
 
 impl Default for SlamParams {
@@ -96,6 +102,7 @@ impl Default for SlamParams {
             loop_window_rad: 0.35,
             loop_min_score: 0.55,
             match_information_scale: 1.0,
+            decision_scans: 15,
         }
     }
 }
