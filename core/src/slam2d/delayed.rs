@@ -74,6 +74,15 @@ impl GraphSlam {
         self.decide().unwrap_or(pose)
     }
 
+    /// Decides an open delayed decision on the scans seen so far (the log ended before its
+    /// window did); with none seen the pipeline's choice stands.
+    pub(super) fn decide_now(&mut self) {
+        if let Some(branch) = self.branch.as_mut() {
+            branch.scans_left = 0;
+        }
+        self.decide();
+    }
+
     /// At the end of a branch's window, keeps the cheaper hypothesis; returns the latest pose
     /// when the copy replaced the pipeline.
     fn decide(&mut self) -> Option<Pose2> {

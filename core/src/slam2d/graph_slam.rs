@@ -463,8 +463,10 @@ impl GraphSlam {
         self.changed_decisions
     }
 
-    /// Optimises the whole graph once more (say, at the end of a log).
+    /// Optimises the whole graph once more (say, at the end of a log), after deciding a delayed
+    /// decision still open on the scans it has seen.
     pub fn optimize(&mut self) {
+        self.decide_now();
         self.graph.optimize(20);
     }
 
