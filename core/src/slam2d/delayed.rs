@@ -2,8 +2,8 @@
 //! equally well is decided by the scans after it.
 //!
 //! Owns [`GraphSlam::update`] and the [`Branch`] it keeps open. At an ambiguous scan (the
-//! cheapest candidate farther than [`DISTINCT_M`] or [`DISTINCT_RAD`] from the best costs at
-//! most [`AMBIGUOUS_RATIO`] times as much) the whole pipeline is copied, the copy takes the
+//! cheapest candidate turned [`DISTINCT_RAD`] or more from the best costs at most
+//! [`AMBIGUOUS_RATIO`] times as much) the whole pipeline is copied, the copy takes the
 //! runner-up, and both take the next `decision_scans` scans as they come, each matching them
 //! against its own submaps. The copy replaces the pipeline when its matches over those scans cost
 //! under [`SWITCH_RATIO`] times as much, per endpoint, summed. A wrong pose leaves the scans
@@ -15,14 +15,17 @@ use super::GraphSlam;
 use crate::slam2d::matching::Candidate;
 use crate::types::{LaserScan, Pose2};
 
-/// A candidate this far from the best is another hypothesis, not the same pose refined
-/// differently: 0.3 m (three cells of the level the candidates are compared on) ...
-const DISTINCT_M: f64 = 0.3;
-/// ... or 0.15 rad (9 degrees; a wall 2 m off moves by 0.3 m).
-const DISTINCT_RAD: f64 = 0.15;
+/// A candidate whose heading is this far from the best's is another hypothesis: 0.5 rad (29
+/// degrees), a turn the other way or one of a different size, which is what a sub-sampled log
+/// without odometry gets wrong (csail's scan 53: 84 degrees). Over the 30 runs from other first
+/// scans (intel and csail ten each, freiburg-101 and seattle five each) 0.3 and 1.0 rad gave
+/// the same ATE, RPE, breaks and loops; so did candidates apart by 0.3 m or 0.15 rad, which
+/// opened 15 decisions on intel (none changed) against none, and 10 on csail against 4.
+const DISTINCT_RAD: f64 = 0.5;
 /// The runner-up opens a branch when it costs at most this many times the best. 1.5: at csail's
 /// scan 53 the right pose's map fit is better but the constant-velocity prior (it predicts a
-/// turn the other way) makes it dearer. intel and csail, each from ten first scans: 10/10 and
+/// turn the other way) makes it dearer. intel and csail, each from ten first scans (with
+/// candidates 0.3 m or 0.15 rad apart and a window of 10 scans): 10/10 and
 /// 6/10 runs within the bar at 1.3, 9/10 and 7/10 at 1.5, 9/10 and 4/10 at 2 (where
 /// more branches are open, one is more often open already when the scan that needs it comes).
 const AMBIGUOUS_RATIO: f64 = 1.5;
@@ -101,13 +104,13 @@ impl GraphSlam {
     }
 }
 
-/// The cheapest candidate distinct from the best ([`DISTINCT_M`], [`DISTINCT_RAD`]) when it costs
-/// at most [`AMBIGUOUS_RATIO`] times the best (`candidates` least cost first).
+/// The cheapest candidate turned [`DISTINCT_RAD`] or more from the best when it costs at most
+/// [`AMBIGUOUS_RATIO`] times the best (`candidates` least cost first).
 pub(super) fn runner_up(candidates: &[Candidate]) -> Option<Candidate> {
     let best = candidates.first()?;
     let distinct = candidates.iter().skip(1).find(|c| {
         let d = best.world_from_robot.inverse() * c.world_from_robot;
-        d.translation.vector.norm() > DISTINCT_M || d.rotation.angle().abs() > DISTINCT_RAD
+        d.rotation.angle().abs() >= DISTINCT_RAD
     })?;
     (distinct.cost <= AMBIGUOUS_RATIO * best.cost).then_some(*distinct)
 }
@@ -126,19 +129,22 @@ mod tests {
     }
 
     #[test]
-    fn the_runner_up_is_the_cheapest_other_pose_within_the_ratio() {
+    fn the_runner_up_is_the_cheapest_other_turn_within_the_ratio() {
         let best = at(0.0, 0.0, 1.0);
-        // The same pose refined a little differently is no hypothesis: the next one is.
+        // The same pose refined a little differently, or a metre along a corridor, is no
+        // hypothesis: the other turn is.
         let same = at(0.1, 0.02, 1.01);
-        let other = at(1.0, 0.0, 1.4);
-        assert_eq!(runner_up(&[best, same, other]), Some(other));
-        // A turn alone makes another pose.
-        let turned = at(0.0, 0.3, 1.2);
-        assert_eq!(runner_up(&[best, turned, other]), Some(turned));
+        let along = at(1.0, 0.0, 1.05);
+        let turned = at(0.3, 0.6, 1.4);
+        assert_eq!(runner_up(&[best, same, along, turned]), Some(turned));
+        assert_eq!(
+            runner_up(&[best, at(0.0, -0.5, 1.2)]),
+            Some(at(0.0, -0.5, 1.2))
+        );
         // Too dear: the best is not in doubt (candidates come least cost first).
-        let dear = at(1.0, 0.0, 1.6);
+        let dear = at(0.0, 1.5, 1.6);
         assert_eq!(runner_up(&[best, same, dear]), None);
-        assert_eq!(runner_up(&[best, same]), None);
+        assert_eq!(runner_up(&[best, same, along]), None);
         assert_eq!(runner_up(&[best]), None);
         assert_eq!(runner_up(&[]), None);
     }
