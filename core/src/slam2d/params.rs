@@ -73,7 +73,7 @@ pub struct SlamParams {
     /// [`super::GraphSlam`] only: scans after an ambiguous one that decide it (the delayed
     /// decision, `graph_slam::delayed`); 0 decides at once. 15: csail's wrong turn at scan 53
     /// comes back onto the old map nine scans later. intel and csail, each from ten first
-    /// scans: 9/10 and 7/10 runs within the bar at 10 scans, 9/10 and 8/10 at 15, 9/10
+    /// scans (measured with candidates 0.3 m or 0.15 rad apart as hypotheses): 9/10 and 7/10 runs within the bar at 10 scans, 9/10 and 8/10 at 15, 9/10
     /// and 7/10 at 20 (9/10 and 3/10 without).
     pub decision_scans: usize,
 }
