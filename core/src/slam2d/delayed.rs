@@ -1,4 +1,4 @@
-//! Delayed decisions of [`GraphSlam`]'s front end: a scan that two distinct poses fit about
+//! Delayed decisions of [`GraphSlam`]'s front end: a scan that two distinct turns fit about
 //! equally well is decided by the scans after it.
 //!
 //! Owns [`GraphSlam::update`] and the [`Branch`] it keeps open. At an ambiguous scan (the

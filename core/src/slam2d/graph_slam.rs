@@ -14,7 +14,7 @@
 //! ([`super::pose_graph`], a Cauchy kernel on every constraint, so that a match the front end
 //! got wrong gives way to the loops) when loops came in, at most every 30 scans, and once more
 //! at the end ([`GraphSlam::optimize`]). Drawing the old scans at their optimised poses lets a
-//! corrected part of the map close the next loop. A scan that two distinct poses fit about
+//! corrected part of the map close the next loop. A scan that two distinct turns fit about
 //! equally well is decided by the scans after it (`delayed.rs`: the pipeline is copied, the copy
 //! takes the runner-up, and the one whose next matches cost less is kept). The map it
 //! publishes is rebuilt from the optimised poses. No wall clock, no threads.
@@ -24,7 +24,7 @@ use nalgebra::{Matrix3, Point2, Vector2};
 use super::StampedPose2;
 use super::branch_and_bound::{Found, PrecomputedGrids};
 use super::gauss_newton::{hessian, score};
-use super::matching::{Candidate, match_ranked, odometry_step, refine};
+use super::matching::{Candidate, match_next, odometry_step, refine};
 use super::multires::MultiResolutionMap;
 use super::params::SlamParams;
 use super::pose_graph::{Constraint, PoseGraph, Robust};
@@ -166,7 +166,7 @@ impl GraphSlam {
         );
         let map = self.active.first().map(|&s| &self.submaps[s].map);
         let candidates = match (self.nodes.last(), map) {
-            (Some(previous), Some(map)) => match_ranked(
+            (Some(previous), Some(map)) => match_next(
                 map,
                 &self.params,
                 &previous.frontend_from_robot,

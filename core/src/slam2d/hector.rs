@@ -114,15 +114,19 @@ impl HectorSlam {
             None => odometry_prior.unwrap_or_else(Pose2::identity),
             Some(previous) => {
                 let previous = previous.world_from_robot;
+                let odometry_step = odometry_step(odometry_prior, self.last_odometry);
+                let prediction = previous * odometry_step.unwrap_or(self.last_step);
                 match_next(
                     &self.map,
                     &self.params,
                     &previous,
                     points,
                     &self.last_step,
-                    odometry_step(odometry_prior, self.last_odometry),
+                    odometry_step,
                     &self.step_sizes,
                 )
+                .first()
+                .map_or(prediction, |c| c.world_from_robot)
             }
         };
         let update_map = self.needs_map_update(&pose);

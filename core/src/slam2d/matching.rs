@@ -20,32 +20,11 @@ pub fn odometry_step(current: Option<Pose2>, previous: Option<Pose2>) -> Option<
     Some(previous?.inverse() * current?)
 }
 
-/// Matches a scan taken after `previous` (the starts of [`starts`], the choice of
-/// [`best_match`]), with a sub-sampled log's thresholds from `sizes` when they apply.
+/// Matches a scan taken after `previous`: every start's result ([`starts`]), least cost first
+/// ([`ranked_matches`]; the first is [`best_match`]'s choice), with a sub-sampled log's
+/// thresholds from `sizes` when they apply. Empty only when no start gave a finite cost; the
+/// caller then keeps the prediction.
 pub fn match_next(
-    map: &MultiResolutionMap,
-    params: &SlamParams,
-    previous: &Pose2,
-    points: &[Point2<f64>],
-    last_step: &Pose2,
-    odometry_step: Option<Pose2>,
-    sizes: &StepSizes,
-) -> Pose2 {
-    let ranked = match_ranked(
-        map,
-        params,
-        previous,
-        points,
-        last_step,
-        odometry_step,
-        sizes,
-    );
-    let prediction = previous * odometry_step.unwrap_or(*last_step);
-    ranked.first().map_or(prediction, |c| c.world_from_robot)
-}
-
-/// [`match_next`]'s candidates, each start's result, least cost first (see [`ranked_matches`]).
-pub fn match_ranked(
     map: &MultiResolutionMap,
     params: &SlamParams,
     previous: &Pose2,
